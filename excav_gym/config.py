@@ -1,0 +1,163 @@
+"""Typed, frozen configuration of the robot, the bucket and the excavation rules.
+
+All lengths in metres, angles in radians, times in seconds. Every dataclass here is
+frozen and validates itself: a bad value raises ``ValueError`` naming the value and
+what is allowed. ``from_dict`` builds any of them from plain (YAML) mappings and
+rejects unknown keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any, TypeVar
+
+JOINT_NAMES: tuple[str, ...] = (
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+)
+"""All six UR5 joints in URDF order; files and APIs list joint vectors in this order."""
+
+ACTIVE_JOINTS: tuple[int, ...] = (0, 1, 2, 3)
+"""Indices of the four active joints: swing, boom, stick, bucket."""
+
+
+def _positive(name: str, value: float) -> None:
+    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
+        raise ValueError(f"{name}={value!r} is invalid: it must be a finite number > 0")
+
+
+@dataclass(frozen=True)
+class BucketGeometry:
+    """The bucket: an open box with a bottom plate, a back plate and two side plates.
+
+    ``width`` is the cutting-edge length (lateral, across the digging plane),
+    ``plate_length`` the bottom-plate length from heel to tip, ``back_height`` the back
+    plate's height above the bottom plate, ``volume`` the rated capacity (m^3).
+    ``mount_offset = (a, b)`` places the flange at ``heel + a*h + b*n_int`` (m): above
+    the bottom plate and behind the cutting edge, facing into the bucket.
+    """
+
+    width: float = 0.08
+    plate_length: float = 0.07
+    back_height: float = 0.0714
+    volume: float = 4.0e-4
+    plate_thickness: float = 0.004
+    mount_offset: tuple[float, float] = (-0.01, 0.15)
+    mass: float = 0.35
+
+    def __post_init__(self) -> None:
+        for name in ("width", "plate_length", "back_height", "volume", "plate_thickness", "mass"):
+            _positive(f"bucket.{name}", getattr(self, name))
+        if len(self.mount_offset) != 2:
+            raise ValueError(f"bucket.mount_offset={self.mount_offset!r} must have 2 entries")
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """UR5 + bucket: fixed wrist values, joint limits and the velocity cap.
+
+    Limits are for the four active joints in order (swing, boom, stick, bucket).
+    ``velocity_cap`` (rad/s) caps every active joint below its hardware limit; the
+    paper's experiments use 0.3 rad/s.
+    """
+
+    wrist_2: float = -math.pi / 2
+    wrist_3: float = 0.0
+    position_lower: tuple[float, float, float, float] = (-math.pi, -math.pi, -math.pi, -2 * math.pi)
+    position_upper: tuple[float, float, float, float] = (math.pi, 0.0, math.pi, 2 * math.pi)
+    velocity_limit: tuple[float, float, float, float] = (3.15, 3.15, 3.15, 3.2)
+    velocity_cap: float = 0.3
+    acceleration_limit: float = 1.0
+    bucket: BucketGeometry = field(default_factory=BucketGeometry)
+
+    def __post_init__(self) -> None:
+        _positive("velocity_cap", self.velocity_cap)
+        _positive("acceleration_limit", self.acceleration_limit)
+        for lo, hi, name in zip(self.position_lower, self.position_upper, JOINT_NAMES, strict=False):
+            if not lo < hi:
+                raise ValueError(f"position limits of {name}: lower={lo} must be < upper={hi}")
+        for v, name in zip(self.velocity_limit, JOINT_NAMES, strict=False):
+            _positive(f"velocity_limit[{name}]", v)
+
+    @property
+    def vmax(self) -> tuple[float, ...]:
+        """Effective per-joint velocity bound (rad/s): min(hardware limit, cap)."""
+        return tuple(min(v, self.velocity_cap) for v in self.velocity_limit)
+
+    def full_q(self, q4: Any) -> Any:
+        """Append the fixed wrist_2/wrist_3 values to active-joint vectors ``[..., 4]``."""
+        import numpy as np
+
+        q4 = np.asarray(q4, dtype=float)
+        tail = np.broadcast_to([self.wrist_2, self.wrist_3], q4.shape[:-1] + (2,))
+        return np.concatenate([q4, tail], axis=-1)
+
+
+@dataclass(frozen=True)
+class RuleConfig:
+    """Cone half-angles (rad) and tolerances of the eight excavation rules.
+
+    ``entry_translation_cone`` (rule 2), ``exit_translation_cone`` (rule 3),
+    ``entry_heading_cone`` (rule 6) and ``exit_heading_cone`` (rule 7) are half-angles of
+    cones about ``-n``, ``n``, ``-n`` and up; ``pi/2`` turns a cone into the half-plane of
+    the DESIGN table. ``surface_tol`` (m) is rule 1's tolerance; ``turn_tol`` lets rules 4
+    and 8 accept a counter-clockwise turn of up to that many radians (0 = none);
+    ``push_tol`` is rule 5's tolerance on ``-t . n_int(h)``.
+    """
+
+    entry_translation_cone: float = math.radians(75.0)
+    exit_translation_cone: float = math.radians(75.0)
+    entry_heading_cone: float = math.radians(75.0)
+    exit_heading_cone: float = math.radians(60.0)
+    surface_tol: float = 0.002
+    turn_tol: float = 0.0
+    push_tol: float = 0.0
+    below_surface_eps: float = 1e-4
+
+    def __post_init__(self) -> None:
+        for name in (
+            "entry_translation_cone",
+            "exit_translation_cone",
+            "entry_heading_cone",
+            "exit_heading_cone",
+        ):
+            v = getattr(self, name)
+            if not (0 < v <= math.pi / 2 + 1e-12):
+                raise ValueError(f"rules.{name}={v!r} is invalid: allowed (0, pi/2] rad")
+        for name in ("surface_tol", "turn_tol", "push_tol", "below_surface_eps"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"rules.{name}={v!r} is invalid: it must be finite and >= 0")
+
+
+T = TypeVar("T")
+
+
+def from_dict(cls: type[T], data: dict[str, Any] | None) -> T:
+    """Build the frozen dataclass ``cls`` from a mapping; nested dataclasses recurse.
+
+    Unknown keys raise ``ValueError`` naming the key and the allowed ones.
+    """
+    data = dict(data or {})
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        raise ValueError(
+            f"unknown key {unknown[0]!r} for {cls.__name__}; allowed: {', '.join(sorted(fields))}"
+        )
+    kwargs: dict[str, Any] = {}
+    for name, value in data.items():
+        default = getattr(cls(), name) if name in fields else None  # type: ignore[call-arg]
+        if dataclasses.is_dataclass(default) and isinstance(value, dict):
+            kwargs[name] = from_dict(type(default), value)
+        elif isinstance(value, list):
+            kwargs[name] = tuple(value)
+        else:
+            kwargs[name] = value
+    return cls(**kwargs)

@@ -1,0 +1,1 @@
+"""Trajectory planners for excav-gym."""

@@ -117,6 +117,7 @@ class RuleConfig:
     exit_heading_cone: float = math.radians(60.0)
     surface_tol: float = 0.002
     turn_tol: float = 0.0
+    heading_turn_tol: float = 0.0
     push_tol: float = 0.0
     below_surface_eps: float = 1e-4
 
@@ -130,10 +131,14 @@ class RuleConfig:
             v = getattr(self, name)
             if not (0 < v <= math.pi / 2 + 1e-12):
                 raise ValueError(f"rules.{name}={v!r} is invalid: allowed (0, pi/2] rad")
-        for name in ("surface_tol", "turn_tol", "push_tol", "below_surface_eps"):
+        for name in ("surface_tol", "below_surface_eps"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"rules.{name}={v!r} is invalid: it must be finite and >= 0")
+        for name in ("turn_tol", "heading_turn_tol", "push_tol"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and -1.0 < v < 1.0):
+                raise ValueError(f"rules.{name}={v!r} is invalid: allowed (-1, 1)")
 
 
 T = TypeVar("T")

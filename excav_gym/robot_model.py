@@ -56,7 +56,9 @@ def ur_description_dir() -> Path:
 
 
 def _fmt(v: np.ndarray | tuple[float, ...]) -> str:
-    return " ".join(f"{float(x):.9g}" for x in v)
+    # shortest round-trip repr: rounding the bucket's rpy (pi, pi/2) to 9 digits tilted
+    # the bucket by ~3e-9 rad out of the digging plane
+    return " ".join(repr(float(x)) for x in v)
 
 
 def _box(name: str, size: tuple[float, float, float], xyz: tuple[float, ...], rpy=(0, 0, 0)) -> str:

@@ -1,0 +1,293 @@
+"""The paper's eight excavation rules as pure, vectorised margin functions (numpy).
+
+Every rule maps sampled bucket motion in the digging plane to margins ``g`` where
+``g <= 0`` means satisfied (DESIGN section 1), and can return exact Jacobians of the
+margins with respect to the sampled tip positions ``p``, translations ``t`` and
+headings ``h`` (each ``[k, m, 2]``). The environment's costs and the planner's
+constraints both call exactly these functions, through :data:`RULES`.
+
+Planar conventions: ``(r, z)`` with ``r`` away from the robot; ``cross(a, b) =
+a_r b_z - a_z b_r`` (> 0: ``b`` is counter-clockwise of ``a``); interior normal
+``n_int(h) = (h_z, -h_r)`` so ``t . n_int(h) = cross(t, h)``; terrain normal
+``n = (-H', 1) / sqrt(1 + H'^2)`` with ``H'`` the surface slope along ``r``. In the
+Jacobians the terrain normal is held constant (exact on planar terrain).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from excav_gym.config import RuleConfig
+
+_EPS = 1e-12
+
+
+@dataclass(frozen=True)
+class DigSamples:
+    """Sampled bucket motion in the digging plane, ``m >= 2`` samples in time order.
+
+    ``p``: tip ``(r, z)`` [m, 2] (m); ``t``: tip translation [m, 2] (velocity or forward
+    difference, any scale; only its direction matters); ``h``: unit heading [m, 2];
+    ``surface_z`` [m]: terrain height under each tip; ``surface_slope`` [m]: ``dH/dr``.
+    """
+
+    p: np.ndarray
+    t: np.ndarray
+    h: np.ndarray
+    surface_z: np.ndarray
+    surface_slope: np.ndarray
+
+    @property
+    def m(self) -> int:
+        return int(self.p.shape[0])
+
+    @property
+    def normal(self) -> np.ndarray:
+        """Upward terrain normal ``[m, 2]`` under each tip."""
+        s = np.asarray(self.surface_slope, dtype=float)
+        n = np.stack([-s, np.ones_like(s)], axis=-1)
+        return n / np.sqrt(1.0 + s * s)[:, None]
+
+    @property
+    def depth(self) -> np.ndarray:
+        """Tip depth below the surface ``[m]`` (m, > 0 below)."""
+        return self.surface_z - self.p[:, 1]
+
+
+def forward_translations(p: np.ndarray) -> np.ndarray:
+    """Forward differences ``p[i+1] - p[i]`` padded by repeating the last: ``[m, 2]``."""
+    d = np.diff(np.asarray(p, dtype=float), axis=0)
+    return np.concatenate([d, d[-1:]], axis=0)
+
+
+def path_translations(p: np.ndarray) -> np.ndarray:
+    """Translations of a sampled path ``[m, 2]``: one-sided at the ends, central inside.
+
+    ``t_0 = p_1 - p_0``, ``t_{m-1} = p_{m-1} - p_{m-2}``, ``t_i = (p_{i+1} - p_{i-1}) / 2``:
+    no two consecutive translations are copies, so rule 4 sees every real turn.
+    """
+    p = np.asarray(p, dtype=float)
+    return np.concatenate([p[1:2] - p[:1], 0.5 * (p[2:] - p[:-2]), p[-1:] - p[-2:-1]], axis=0)
+
+
+def path_translation_matrix(m: int) -> np.ndarray:
+    """The linear map ``[m, m]`` of :func:`path_translations` (``t = D @ p``)."""
+    d = np.zeros((m, m))
+    d[0, :2] = (-1.0, 1.0)
+    d[-1, -2:] = (-1.0, 1.0)
+    i = np.arange(1, m - 1)
+    d[i, i - 1] = -0.5
+    d[i, i + 1] = 0.5
+    return d
+
+
+@dataclass(frozen=True)
+class RuleMargins:
+    """Margins ``g [k]`` (<= 0 satisfied) and optional Jacobians ``[k, m, 2]``."""
+
+    g: np.ndarray
+    dp: np.ndarray | None = None
+    dt: np.ndarray | None = None
+    dh: np.ndarray | None = None
+
+    @property
+    def worst(self) -> float:
+        """Largest violation (>= 0; 0 when every margin holds)."""
+        return float(max(0.0, np.max(self.g))) if self.g.size else 0.0
+
+
+RuleFn = Callable[[DigSamples, RuleConfig, bool], RuleMargins]
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit vectors, norms and d(unit)/dv ``[..., 2, 2]`` (zero for zero vectors)."""
+    n = np.linalg.norm(v, axis=-1)
+    safe = np.maximum(n, _EPS)
+    u = v / safe[..., None]
+    u = np.where((n > _EPS)[..., None], u, 0.0)
+    eye = np.eye(2)
+    d = (eye - u[..., :, None] * u[..., None, :]) / safe[..., None, None]
+    d = np.where((n > _EPS)[..., None, None], d, 0.0)
+    return u, n, d
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+
+
+def _zeros(k: int, m: int, jac: bool) -> tuple[np.ndarray | None, ...]:
+    if not jac:
+        return None, None, None
+    return np.zeros((k, m, 2)), np.zeros((k, m, 2)), np.zeros((k, m, 2))
+
+
+def rule1_on_surface(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 1: tip on the surface at both ends, ``|z - H(r)| <= surface_tol`` (4 margins)."""
+    m = s.m
+    idx = np.array([0, 0, m - 1, m - 1])
+    sign = np.array([1.0, -1.0, 1.0, -1.0])
+    e = s.p[idx, 1] - s.surface_z[idx]
+    g = sign * e - cfg.surface_tol
+    dp, dt, dh = _zeros(4, m, jac)
+    if jac:
+        rows = np.arange(4)
+        dp[rows, idx, 0] = -sign * s.surface_slope[idx]
+        dp[rows, idx, 1] = sign
+    return RuleMargins(g, dp, dt, dh)
+
+
+def _cone(v: np.ndarray, axis: np.ndarray, half_angle: float) -> tuple[float, np.ndarray]:
+    """Margin ``cos(half) - unit(v) . axis`` and its gradient w.r.t. ``v``."""
+    u, _, du = _unit(v)
+    g = np.cos(half_angle) - float(u @ axis)
+    return g, -(du.T @ axis)
+
+
+def rule2_entry_translation(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 2: the first translation points into the terrain, inside a cone about ``-n``."""
+    g, d = _cone(s.t[0], -s.normal[0], cfg.entry_translation_cone)
+    dp, dt, dh = _zeros(1, s.m, jac)
+    if jac:
+        dt[0, 0] = d
+    return RuleMargins(np.array([g]), dp, dt, dh)
+
+
+def rule3_exit_translation(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 3: the last translation points out of the terrain, inside a cone about ``n``."""
+    g, d = _cone(s.t[-1], s.normal[-1], cfg.exit_translation_cone)
+    dp, dt, dh = _zeros(1, s.m, jac)
+    if jac:
+        dt[0, -1] = d
+    return RuleMargins(np.array([g]), dp, dt, dh)
+
+
+def _turn_clockwise(v: np.ndarray, tol: float, normalise: bool, jac: bool):
+    """Margins ``cross(v_i, v_{i+1}) - tol`` for consecutive directions, with gradients."""
+    m = v.shape[0]
+    if normalise:
+        u, _, du = _unit(v)
+    else:
+        u, du = v, np.broadcast_to(np.eye(2), (m, 2, 2))
+    a, b = u[:-1], u[1:]
+    g = _cross(a, b) - tol
+    if not jac:
+        return g, None
+    k = m - 1
+    d = np.zeros((k, m, 2))
+    rows = np.arange(k)
+    # d cross / d a = (b_z, -b_r), d cross / d b = (-a_z, a_r); chain through unit().
+    ga = np.stack([b[:, 1], -b[:, 0]], axis=-1)
+    gb = np.stack([-a[:, 1], a[:, 0]], axis=-1)
+    d[rows, rows] = np.einsum("ki,kij->kj", ga, du[:-1])
+    d[rows, rows + 1] = np.einsum("ki,kij->kj", gb, du[1:])
+    return g, d
+
+
+def rule4_translation_turns_clockwise(
+    s: DigSamples, cfg: RuleConfig, jac: bool = False
+) -> RuleMargins:
+    """Rule 4: the translation direction rotates clockwise (or stays) between samples."""
+    g, d = _turn_clockwise(s.t, cfg.turn_tol, True, jac)
+    return RuleMargins(g, np.zeros_like(d) if jac else None, d, np.zeros_like(d) if jac else None)
+
+
+def rule5_no_push_behind_plate(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 5: below the surface, ``t . n_int(h) >= 0`` (the underside never presses).
+
+    Margin ``-(unit(t) . n_int(h)) - push_tol`` on samples below the surface, ``-1``
+    (inactive) elsewhere.
+    """
+    m = s.m
+    u, _, du = _unit(s.t)
+    below = s.depth > cfg.below_surface_eps
+    raw = -_cross(u, s.h) - cfg.push_tol
+    g = np.where(below, raw, -1.0)
+    dp, dt, dh = _zeros(m, m, jac)
+    if jac:
+        rows = np.arange(m)
+        # d(-cross(u, h))/du = -(h_z, -h_r); d/dh = -(-u_z, u_r)
+        gu = -np.stack([s.h[:, 1], -s.h[:, 0]], axis=-1)
+        gh = -np.stack([-u[:, 1], u[:, 0]], axis=-1)
+        dt[rows, rows] = np.where(below[:, None], np.einsum("ki,kij->kj", gu, du), 0.0)
+        dh[rows, rows] = np.where(below[:, None], gh, 0.0)
+    return RuleMargins(g, dp, dt, dh)
+
+
+def rule6_entry_heading(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 6: the first heading points into the terrain, inside a cone about ``-n``."""
+    axis = -s.normal[0]
+    g = np.cos(cfg.entry_heading_cone) - float(s.h[0] @ axis)
+    dp, dt, dh = _zeros(1, s.m, jac)
+    if jac:
+        dh[0, 0] = -axis
+    return RuleMargins(np.array([g]), dp, dt, dh)
+
+
+def rule7_exit_heading_up(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 7: the last heading points upward, inside a cone about ``+z``."""
+    g = np.cos(cfg.exit_heading_cone) - float(s.h[-1, 1])
+    dp, dt, dh = _zeros(1, s.m, jac)
+    if jac:
+        dh[0, -1] = (0.0, -1.0)
+    return RuleMargins(np.array([g]), dp, dt, dh)
+
+
+def rule8_heading_turns_clockwise(
+    s: DigSamples, cfg: RuleConfig, jac: bool = False
+) -> RuleMargins:
+    """Rule 8: the heading rotates clockwise or stays between consecutive samples."""
+    g, d = _turn_clockwise(s.h, cfg.heading_turn_tol, False, jac)
+    return RuleMargins(g, np.zeros_like(d) if jac else None, np.zeros_like(d) if jac else None, d)
+
+
+RULES: dict[str, RuleFn] = {
+    "rule1": rule1_on_surface,
+    "rule2": rule2_entry_translation,
+    "rule3": rule3_exit_translation,
+    "rule4": rule4_translation_turns_clockwise,
+    "rule5": rule5_no_push_behind_plate,
+    "rule6": rule6_entry_heading,
+    "rule7": rule7_exit_heading_up,
+    "rule8": rule8_heading_turns_clockwise,
+}
+"""Rule name -> margin function; the single source of the eight rules."""
+
+END_RULES = ("rule1", "rule2", "rule3", "rule6", "rule7")
+"""Rules that only concern the first and/or last sample (entry and exit)."""
+
+
+def evaluate_rules(
+    s: DigSamples, cfg: RuleConfig | None = None, jac: bool = False, names=None
+) -> dict[str, RuleMargins]:
+    """Evaluate the rules ``names`` (default: all eight) on ``s``."""
+    cfg = cfg or RuleConfig()
+    if s.m < 2:
+        raise ValueError(f"{s.m} samples given: the rules need at least 2")
+    names = tuple(RULES) if names is None else tuple(names)
+    unknown = [n for n in names if n not in RULES]
+    if unknown:
+        raise ValueError(f"unknown rule {unknown[0]!r}; allowed: {', '.join(RULES)}")
+    return {n: RULES[n](s, cfg, jac) for n in names}
+
+
+def rule_summary(results: dict[str, RuleMargins]) -> dict[str, float]:
+    """Worst violation (>= 0) of each rule; 0 means satisfied everywhere."""
+    return {n: r.worst for n, r in results.items()}
+
+
+def path_samples(
+    p: np.ndarray, h: np.ndarray, surface_z: np.ndarray, surface_slope: np.ndarray, t=None
+) -> DigSamples:
+    """Build :class:`DigSamples`; translations default to :func:`path_translations` of ``p``."""
+    p = np.asarray(p, dtype=float)
+    t = path_translations(p) if t is None else np.asarray(t, dtype=float)
+    return DigSamples(
+        p=p,
+        t=t,
+        h=np.asarray(h, dtype=float),
+        surface_z=np.asarray(surface_z, dtype=float),
+        surface_slope=np.asarray(surface_slope, dtype=float),
+    )

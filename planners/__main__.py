@@ -1,0 +1,5 @@
+"""``python -m planners``."""
+
+from planners.cli import main
+
+raise SystemExit(main())

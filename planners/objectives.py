@@ -1,0 +1,33 @@
+"""Objective registry: each objective is one function of an evaluated trajectory.
+
+``fn(ev) -> (value, gradient [nx])`` where ``ev`` is a
+:class:`planners.problem.Evaluation`. Add torque or energy objectives by registering one
+more function here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+
+def joint_length(ev) -> tuple[float, np.ndarray]:
+    """The paper's length ``sum_i ||s(t_{i+1}) - s(t_i)||^2`` over the samples (rad^2)."""
+    d = np.diff(ev.q, axis=0)  # [m-1, 3]
+    dx = ev.q_x[1:] - ev.q_x[:-1]  # [m-1, 3, nx]
+    return float(np.sum(d * d)), 2.0 * np.einsum("mc,mcx->x", d, dx)
+
+
+def total_time(ev) -> tuple[float, np.ndarray]:
+    """Total duration ``sum(dt)`` (s)."""
+    g = np.zeros(ev.layout.nx)
+    g[ev.layout.dt_slice] = 1.0
+    return float(np.sum(ev.dt)), g
+
+
+OBJECTIVES: dict[str, Callable] = {"length": joint_length, "time": total_time}
+"""Objective name -> function; the command line's ``--objective`` choices."""
+
+OBJECTIVE_SCALE: dict[str, float] = {"length": 10.0, "time": 0.2}
+"""Scale that makes each objective O(1) for the optimizer."""

@@ -1,0 +1,316 @@
+"""The paper's one-stage planner: waypoints and time intervals optimised together (SLSQP).
+
+``plan(request)`` builds the fixed :class:`~planners.problem.Setting`, draws seeded
+stochastic initial trajectories with IK, runs SciPy's SLSQP with the exact Jacobians of
+:mod:`planners.problem` on each, re-checks every result on a dense uniform resampling
+(:mod:`planners.check`) and returns the best feasible plan.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+import warnings
+
+import numpy as np
+from scipy.optimize import minimize
+
+from excav_gym.kinematics import load_arm
+from excav_gym.plane import DigPlane
+from excav_gym.robot_model import urdf_path
+from planners.check import DENSE_SAMPLES, DenseCheck, check_samples
+from planners.initial import initial_guess
+from planners import objectives
+from planners.objectives import OBJECTIVES
+from planners.problem import Layout, Problem, Setting
+from planners.request import PlanRequest
+from planners.result import PlanResult
+from planners.spline import MixedSpline
+
+OPT_CONE_SHRINK = math.radians(3.0)
+"""The optimizer sees the rule cones narrowed by this much (a margin for the dense check)."""
+OPT_TURN_MARGIN = 1e-3
+"""Rules 4/8 on the optimizer's samples demand a clockwise turn of at least this cross."""
+OPT_PUSH_MARGIN = 0.02
+"""Rule 5 on the optimizer's samples demands ``t . n_int(h) >= 0.02`` below the surface."""
+
+
+def make_setting(req: PlanRequest) -> Setting:
+    """Fixed data of a solve; raises ``ValueError`` when the entry point is out of reach."""
+    if req.objective not in OBJECTIVES:
+        raise ValueError(
+            f"objective={req.objective!r} is unknown; allowed: {', '.join(OBJECTIVES)}"
+        )
+    arm = load_arm(req.robot)
+    plane, r0 = DigPlane.through(req.start_x, req.start_y, arm.lateral)
+    z0 = float(req.terrain.profile(plane, np.array([r0]))[0][0])
+    reachable = False
+    for head in np.radians(np.arange(-165.0, -110.0, 5.0)):
+        try:
+            arm.ik(r0, z0, head, plane.swing, True)
+            reachable = True
+            break
+        except ValueError:
+            continue
+    if not reachable:
+        raise ValueError(
+            f"start_x={req.start_x} m (terrain z={z0:.3f} m) is out of reach of the bucket "
+            "with an entry heading in [-165, -110] deg"
+        )
+    r = req.rules
+    opt_rules = dataclasses.replace(
+        r,
+        entry_translation_cone=r.entry_translation_cone - OPT_CONE_SHRINK,
+        exit_translation_cone=r.exit_translation_cone - OPT_CONE_SHRINK,
+        entry_heading_cone=r.entry_heading_cone - OPT_CONE_SHRINK,
+        exit_heading_cone=r.exit_heading_cone - OPT_CONE_SHRINK,
+        surface_tol=0.5 * r.surface_tol,
+        turn_tol=r.turn_tol - OPT_TURN_MARGIN,
+        heading_turn_tol=r.heading_turn_tol,
+        push_tol=r.push_tol - OPT_PUSH_MARGIN,
+    )
+    b = req.robot.bucket
+    return Setting(
+        arm=arm,
+        terrain=req.terrain,
+        plane=plane,
+        r_start=r0,
+        kbf=req.kbf,
+        bucket_width=b.width,
+        bucket_volume=b.volume,
+        vmax=min(req.velocity_cap, *req.robot.velocity_limit),
+        amax=req.acceleration_cap,
+        rules=opt_rules,
+        q_lower=np.asarray(req.robot.position_lower[1:]),
+        q_upper=np.asarray(req.robot.position_upper[1:]),
+        n_slices=req.n_slices,
+    )
+
+
+def check_setting(setting: Setting, req: PlanRequest) -> Setting:
+    """The same setting with the request's own (un-narrowed) rules: for the dense check."""
+    return dataclasses.replace(setting, rules=req.rules)
+
+
+def spline_sampler(setting: Setting, robot, q: np.ndarray, dt: np.ndarray):
+    """``t -> (q6, qd6, qdd6)`` of the mixed spline through waypoints ``q [n+1, 3]``."""
+    spline = MixedSpline(q, dt)
+    swing = setting.swing
+
+    def sample(t: np.ndarray):
+        p, v, a = spline(np.clip(t, 0.0, spline.duration))
+        full = robot.full_q(np.concatenate([np.full((len(p), 1), swing), p], axis=1))
+        zero = np.zeros((len(p), 1))
+        vel = np.concatenate([zero, v, zero, zero], axis=1)
+        acc = np.concatenate([zero, a, zero, zero], axis=1)
+        return full, vel, acc
+
+    return spline, sample
+
+
+def dense_check(setting: Setting, sampler, duration: float) -> tuple[DenseCheck, np.ndarray]:
+    t = np.linspace(0.0, duration, DENSE_SAMPLES)
+    q, qd, qdd = sampler(t)
+    return check_samples(setting, t, q[:, 1:4], qd[:, 1:4], qdd[:, 1:4]), t
+
+
+@dataclasses.dataclass
+class Attempt:
+    x: np.ndarray
+    objective: float
+    iterations: int
+    optimizer_ok: bool
+    check: DenseCheck
+    message: str
+
+
+def _bounds(setting: Setting, layout: Layout, req: PlanRequest) -> list[tuple[float, float]]:
+    qb = list(zip(setting.q_lower, setting.q_upper, strict=True)) * (layout.n + 1)
+    return qb + [tuple(req.dt_bounds)] * layout.n
+
+
+def optimise(
+    req: PlanRequest,
+    setting: Setting,
+    layout: Layout,
+    x0: np.ndarray,
+    per_segment: int,
+    fixed_dt: bool = False,
+    objective: str | None = None,
+) -> tuple[np.ndarray, int, bool, str]:
+    """Run SLSQP from ``x0``; returns ``(x, iterations, converged, message)``.
+
+    ``objective=None`` uses the request's objective; ``"none"`` is a pure feasibility
+    problem (stage 1 of the two-stage baseline). ``fixed_dt`` freezes the intervals.
+    """
+    prob = Problem(layout, setting, per_segment)
+    name = req.objective if objective is None else objective
+    scale = objectives.OBJECTIVE_SCALE.get(name, 1.0)
+
+    def fun(x):
+        if name == "none":
+            return 0.0, np.zeros_like(x)
+        f, g = OBJECTIVES[name](prob.evaluate(x))
+        return scale * f, scale * g
+
+    cons = [
+        {
+            "type": "ineq",
+            "fun": lambda x: prob.inequalities(x)[0],
+            "jac": lambda x: prob.inequalities(x)[1],
+        }
+    ]
+    if req.finish_time is not None and not fixed_dt:
+        g = np.zeros(layout.nx)
+        g[layout.dt_slice] = 1.0
+        cons.append(
+            {"type": "eq", "fun": lambda x: np.array([np.sum(x[layout.dt_slice]) - req.finish_time]),
+             "jac": lambda x: g[None, :]}
+        )
+    bounds = _bounds(setting, layout, req)
+    if fixed_dt:
+        dt0 = x0[layout.dt_slice]
+        bounds[layout.n_q :] = [(float(d), float(d)) for d in dt0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        res = minimize(
+            fun, x0, jac=True, method="SLSQP", bounds=bounds, constraints=cons,
+            options={"maxiter": req.max_iter, "ftol": 1e-7},
+        )
+    return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
+
+
+def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt:
+    """One optimisation from ``x0`` followed by the dense check (refining once if needed)."""
+    layout = Layout(req.n_segments)
+    checker = check_setting(setting, req)
+    x, it, ok, msg = optimise(req, setting, layout, x0, req.per_segment, **kw)
+    chk = _check_x(checker, req, layout, x)
+    if not chk.ok and ok:
+        # the optimizer's samples passed but the dense check did not: refine the sampling
+        x2, it2, ok2, msg = optimise(req, setting, layout, x, 2 * req.per_segment, **kw)
+        it += it2
+        chk2 = _check_x(checker, req, layout, x2)
+        if chk2.ok or chk2.max_violation < chk.max_violation:
+            x, ok, chk = x2, ok2, chk2
+    f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
+    return Attempt(x, f, it, ok, chk, msg)
+
+
+def _check_x(setting: Setting, req: PlanRequest, layout: Layout, x: np.ndarray) -> DenseCheck:
+    q, dt = layout.split(x)
+    spline, sampler = spline_sampler(setting, req.robot, q, dt)
+    return dense_check(setting, sampler, spline.duration)[0]
+
+
+def request_summary(req: PlanRequest) -> dict:
+    return {
+        "terrain": req.terrain_spec,
+        "start_x": req.start_x,
+        "kbf": list(req.kbf),
+        "vmax": req.vmax,
+        "finish_time": req.finish_time,
+        "seed": req.seed,
+        "n_segments": req.n_segments,
+    }
+
+
+def result_from(
+    req: PlanRequest,
+    setting: Setting,
+    method: str,
+    status: str,
+    message: str,
+    sampler,
+    duration: float,
+    knots_t: np.ndarray,
+    knots_q3: np.ndarray,
+    solve_time: float,
+    iterations: int,
+    extra: dict | None = None,
+) -> PlanResult:
+    """Assemble a :class:`PlanResult` with dense samples and metrics from a sampler."""
+    checker = check_setting(setting, req)
+    chk, t = dense_check(checker, sampler, duration)
+    q6 = sampler(t)[0]
+    knots_q = req.robot.full_q(
+        np.concatenate([np.full((len(knots_q3), 1), setting.swing), knots_q3], axis=1)
+    )
+    if status == "success" and not chk.ok:
+        name, v = chk.worst()
+        status, message = "failed", f"dense check failed: {name} violated by {v:.3g}"
+    return PlanResult(
+        status=status,
+        message=message,
+        method=method,
+        objective=req.objective,
+        request=request_summary(req),
+        bucket={"width": req.robot.bucket.width, "volume": req.robot.bucket.volume},
+        urdf=urdf_path(req.robot.bucket),
+        knots_t=knots_t,
+        knots_q=knots_q,
+        sampler=sampler,
+        samples={"t": t, "q": q6, "tip": chk.tip, "heading": chk.heading},
+        kbf=chk.kbf,
+        duration=duration,
+        joint_length=chk.joint_length,
+        solve_time_s=solve_time,
+        iterations=iterations,
+        max_violation=chk.max_violation,
+        violations=chk.violations,
+        extra=extra or {},
+    )
+
+
+def infeasible_message(attempts: list[Attempt], errors: list[str]) -> str:
+    """Name the constraint that could not be met (from the closest attempt)."""
+    if not attempts:
+        return f"no initial trajectory: {errors[-1] if errors else 'unknown'}"
+    best = min(attempts, key=lambda a: a.check.max_violation)
+    name, v = best.check.worst()
+    return (
+        f"no feasible plan in {len(attempts)} starts: constraint {name!r} could not be met "
+        f"(closest attempt violates it by {v:.3g})"
+    )
+
+
+def plan(req: PlanRequest) -> PlanResult:
+    """Plan with the one-stage method (multi-start; best feasible result wins)."""
+    t0 = time.perf_counter()
+    setting = make_setting(req)
+    layout = Layout(req.n_segments)
+    rng = np.random.default_rng(req.seed)
+    attempts: list[Attempt] = []
+    errors: list[str] = []
+    for _ in range(req.n_starts):
+        try:
+            x0 = initial_guess(setting, layout, rng, req.dt_init)
+        except ValueError as err:
+            errors.append(str(err))
+            continue
+        attempts.append(attempt(req, setting, x0))
+        if sum(a.check.ok for a in attempts) >= req.min_feasible:
+            break
+    total_it = sum(a.iterations for a in attempts)
+    feasible = [a for a in attempts if a.check.ok]
+    elapsed = time.perf_counter() - t0
+    extra = {"starts": len(attempts), "feasible_starts": len(feasible)}
+    if feasible:
+        best = min(feasible, key=lambda a: a.objective)
+        status, msg = "success", f"feasible plan found ({len(feasible)}/{len(attempts)} starts)"
+    else:
+        best = min(attempts, key=lambda a: a.check.max_violation) if attempts else None
+        status, msg = "infeasible", infeasible_message(attempts, errors)
+    if best is None:
+        return PlanResult(
+            status=status, message=msg, method="one-stage", objective=req.objective,
+            request=request_summary(req),
+            bucket={"width": req.robot.bucket.width, "volume": req.robot.bucket.volume},
+            urdf=urdf_path(req.robot.bucket), knots_t=np.zeros(0), knots_q=np.zeros((0, 6)),
+            solve_time_s=elapsed, extra=extra,
+        )
+    q, dt = layout.split(best.x)
+    spline, sampler = spline_sampler(setting, req.robot, q, dt)
+    return result_from(req, setting, "one-stage", status, msg, sampler, spline.duration,
+                       spline.knots, q, elapsed, total_it, extra)

@@ -203,7 +203,9 @@ class BulletSim:
         # the terrain is in its own collision group and collides with nothing: the soil
         # model is the bucket's contact, and an arm link touching the terrain ends the
         # episode, found by ``arm_terrain_contacts`` (closest-point queries)
-        c.setCollisionFilterGroupMask(self.terrain_id, -1, _TERRAIN_GROUP, 0)
+        for link in range(-1, c.getNumJoints(self.robot_id)):
+            c.setCollisionFilterPair(self.robot_id, self.terrain_id, link, -1, 0)
+        c.setCollisionFilterGroupMask(self.terrain_id, -1, _TERRAIN_GROUP, -1)
         self._terrain = np.full((nx, ny), 0.5 * (lo + hi))
         self.set_terrain(self._terrain)
 

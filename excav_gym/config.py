@@ -106,9 +106,12 @@ class RuleConfig:
     ``entry_translation_cone`` (rule 2), ``exit_translation_cone`` (rule 3),
     ``entry_heading_cone`` (rule 6) and ``exit_heading_cone`` (rule 7) are half-angles of
     cones about ``-n``, ``n``, ``-n`` and up; ``pi/2`` turns a cone into the half-plane of
-    the DESIGN table. ``surface_tol`` (m) is rule 1's tolerance; ``turn_tol`` lets rules 4
-    and 8 accept a counter-clockwise turn of up to that many radians (0 = none);
-    ``push_tol`` is rule 5's tolerance on ``-t . n_int(h)``.
+    the DESIGN table. ``surface_tol`` (m) is rule 1's tolerance. ``turn_tol`` (rule 4) and
+    ``heading_turn_tol`` (rule 8) are tolerances on ``cross(v_i, v_{i+1})``: the default
+    1e-3 accepts a counter-clockwise flicker of ~0.06 deg between samples (numerical noise
+    where the bucket is almost still); a negative value demands a strictly clockwise turn
+    (a margin the planner uses). ``push_tol`` is rule 5's tolerance on ``-t . n_int(h)``
+    (negative: demand a margin).
     """
 
     entry_translation_cone: float = math.radians(75.0)
@@ -116,8 +119,8 @@ class RuleConfig:
     entry_heading_cone: float = math.radians(75.0)
     exit_heading_cone: float = math.radians(60.0)
     surface_tol: float = 0.002
-    turn_tol: float = 0.0
-    heading_turn_tol: float = 0.0
+    turn_tol: float = 1e-3
+    heading_turn_tol: float = 1e-3
     push_tol: float = 0.0
     below_surface_eps: float = 1e-4
 

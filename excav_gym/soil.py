@@ -21,8 +21,8 @@ Each :meth:`SoilModel.step` does, on a small window of cells around the bucket o
 
 1. **Spill.** The holding capacity depends on the heading angle only
    (:func:`capacity_fraction`: walls must support the soil, whose free surface may not
-   be steeper than the repose angle from either rim); held soil above it is deposited on
-   the cells under the tip.
+   be steeper than the repose angle from either rim); held soil above it falls on the
+   cells under the tip, spread as a cone as wide as a full bucket's repose heap.
 2. **Cut.** Cells within the bucket width whose centres lie under the bucket's
    cross-section (or, for steps longer than a quarter cell, under the cutting edge's
    path ``tip - v dt -> tip``) are cut down to the lower envelope of that shape.
@@ -34,7 +34,7 @@ Each :meth:`SoilModel.step` does, on a small window of cells around the bucket o
    band is outside the grid.
 4. **Relax.** Where soil was deposited, the window (less the cells under the bucket)
    slumps toward the repose slope by one explicit, volume-exact half-step (``x`` and
-   ``y`` neighbours alternately, at most every 1/120 s); :meth:`SoilModel.settle` relaxes
+   ``y`` neighbours alternately, at most every 1/60 s); :meth:`SoilModel.settle` relaxes
    the whole map.
 5. **Resist.** The cutting force is the Fundamental Earthmoving Equation with McKyes's
    wedge factors (:func:`fee_force`) at the tip's depth below the undisturbed surface
@@ -68,7 +68,7 @@ _DEPTHS = np.geomspace(1e-4, 1.0, 41)  # depth nodes (m) of the tabulated FEE
 _DEPTH_LIST: list[float] = _DEPTHS.tolist()
 _ALPHA_MIN_DEG = float(_ALPHA_DEG[0])
 _INV_LOG_DEPTH_STEP = 1.0 / math.log(_DEPTHS[1] / _DEPTHS[0])
-_RELAX_PERIOD = 1.0 / 120.0  # s: the window relaxes at most this often (steps are ~1/240 s)
+_RELAX_PERIOD = 1.0 / 60.0  # s: the window relaxes at most this often (steps are ~1/240 s)
 _AHEAD_CELLS = 5  # window margin (cells) ahead of the bucket, where displaced soil piles
 _CAP_ANGLES = 361  # heading-angle samples (1 deg apart) of the capacity table over [-pi, pi]
 _CAP_SAMPLES = 32  # samples per side of the bucket section in the capacity table
@@ -397,6 +397,9 @@ class SoilModel:
         b, p = self.bucket, self.params
         self._cap_table = _capacity_table(b.plate_length, b.back_height, p.repose_angle)
         self._relax_drop = self.resolution * math.tan(p.repose_angle)
+        # radius (m) of a repose-angle cone holding a full bucket: where spills land
+        cone_r = (3.0 * b.volume / (math.pi * math.tan(p.repose_angle))) ** (1.0 / 3.0)
+        self._spill_radius = max(cone_r, 1.5 * self.resolution)
         self._fee = _fee_table(p)  # built here, not in the first step
         self._relax_axis = 0
         self._relax_clock = 0.0
@@ -472,6 +475,34 @@ class SoilModel:
             return False
         w += mask * (volume / (count * self.cell_area))
         return True
+
+    def _deposit_cone(self, volume: float, x: float, y: float) -> None:
+        """Put ``volume`` m^3 on the cells around world ``(x, y)`` as a cone.
+
+        The cone's radius is that of a repose-angle heap of a full bucket, so spilling a
+        whole bucket in pieces builds that heap; cells off the grid get nothing (the rest
+        is scaled up), and the nearest cell takes it all when no cell is within reach.
+        """
+        rad = self._spill_radius
+        res = self.resolution
+        nx, ny = self.heights.shape
+        x0, y0 = self.origin
+        i0 = max(math.ceil((x - rad - x0) / res), 0)
+        i1 = min(math.floor((x + rad - x0) / res) + 1, nx)
+        j0 = max(math.ceil((y - rad - y0) / res), 0)
+        j1 = min(math.floor((y + rad - y0) / res) + 1, ny)
+        if i0 < i1 and j0 < j1:
+            dx = self.xs[i0:i1, None] - x
+            dy = self.ys[None, j0:j1] - y
+            cone = np.maximum(rad - np.sqrt(dx * dx + dy * dy), 0.0)
+            total = float(cone.sum())
+            if total > 0.0:
+                w = self.heights[i0:i1, j0:j1]
+                w += cone * (volume / (total * self.cell_area))
+                self._hmax = max(self._hmax, float(w.max()))
+                self._mark(i0, i1, j0, j1)
+                return
+        self._deposit_at(volume, x, y)
 
     def _relax(self, w: np.ndarray, free: np.ndarray) -> None:
         """One explicit, volume-exact slumping step toward the repose slope.
@@ -563,7 +594,7 @@ class SoilModel:
         pushing = t_dot_n < -_PUSH_TOL and max(depth, heel_depth) > 0.0
 
         cut = collected = displaced = 0.0
-        if min(*cz, path[1]) < self._hmax or spilled > 0.0:
+        if min(*cz, path[1]) < self._hmax:
             win = self._window(tx, ty, erx, ery, lx, ly, r_min, r_max, sigma)
             if win is not None:
                 use_path = speed * dt > 0.25 * res and abs(path[0]) > 1e-12
@@ -577,10 +608,9 @@ class SoilModel:
                     pushing,
                     sigma,
                     front,
-                    spilled,
                 )
-            elif spilled > 0.0:
-                self._deposit_at(spilled, tx, ty)
+        if spilled > 0.0:  # after the cut, so the spilled soil stays where it fell
+            self._deposit_cone(spilled, tx, ty)
 
         force = self._force(depth, heel_depth, pushing, t_dot_n, speed, (vx, vy, vz), cr, cz, sigma)
         return SoilStep(
@@ -638,7 +668,6 @@ class SoilModel:
         pushing: bool,
         sigma: float,
         front: float,
-        spilled: float,
     ) -> tuple[float, float, float]:
         """Cut, collect or displace, deposit and relax on the cells of window ``win``.
 
@@ -668,18 +697,16 @@ class SoilModel:
                 self.held_volume += collected
         if displaced > 0.0:
             # the cells in a band two cells deep just ahead of the swept section
-            ahead = (np.abs(rr * sigma - (front + res + 1e-9)) <= res) & (abs_s <= half + res)
+            ahead = (np.abs(rr - sigma * (front + res + 1e-9)) <= res) & (abs_s <= half + res)
             if not self._deposit(w, ahead, displaced):
                 far = sigma * (front + res)
                 self._deposit_at(displaced, tx + far * erx, ty + far * ery)
-        if spilled > 0.0 and not self._deposit(w, band & (np.abs(rr) <= 0.75 * res), spilled):
-            self._deposit_at(spilled, tx, ty)
-        if displaced > 0.0 or spilled > 0.0:
+        if displaced > 0.0:
             if self._relax_clock >= _RELAX_PERIOD * (1.0 - 1e-9):
                 self._relax_clock = 0.0
                 self._relax(w, zlow == np.inf)
             self._hmax = max(self._hmax, float(w.max()))
-        if cut > 0.0 or displaced > 0.0 or spilled > 0.0:
+        if cut > 0.0:
             self._mark(i0, i1, j0, j1)
         return cut, collected, displaced
 

@@ -29,5 +29,5 @@ def total_time(ev) -> tuple[float, np.ndarray]:
 OBJECTIVES: dict[str, Callable] = {"length": joint_length, "time": total_time}
 """Objective name -> function; the command line's ``--objective`` choices."""
 
-OBJECTIVE_SCALE: dict[str, float] = {"length": 10.0, "time": 0.2}
+OBJECTIVE_SCALE: dict[str, float] = {"length": 1.0, "time": 0.05}
 """Scale that makes each objective O(1) for the optimizer."""

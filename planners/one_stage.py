@@ -66,8 +66,8 @@ def make_setting(req: PlanRequest) -> Setting:
         entry_heading_cone=r.entry_heading_cone - OPT_CONE_SHRINK,
         exit_heading_cone=r.exit_heading_cone - OPT_CONE_SHRINK,
         surface_tol=0.5 * r.surface_tol,
-        turn_tol=r.turn_tol - OPT_TURN_MARGIN,
-        heading_turn_tol=r.heading_turn_tol,
+        turn_tol=r.turn_tol - 2 * OPT_TURN_MARGIN,
+        heading_turn_tol=r.heading_turn_tol - OPT_TURN_MARGIN,
         push_tol=r.push_tol - OPT_PUSH_MARGIN,
     )
     b = req.robot.bucket
@@ -138,11 +138,13 @@ def optimise(
     per_segment: int,
     fixed_dt: bool = False,
     objective: str | None = None,
+    trust: bool = True,
 ) -> tuple[np.ndarray, int, bool, str]:
     """Run SLSQP from ``x0``; returns ``(x, iterations, converged, message)``.
 
     ``objective=None`` uses the request's objective; ``"none"`` is a pure feasibility
     problem (stage 1 of the two-stage baseline). ``fixed_dt`` freezes the intervals.
+    ``trust`` runs SLSQP inside a box trust region (robust; default).
     """
     prob = Problem(layout, setting, per_segment)
     name = req.objective if objective is None else objective
@@ -168,24 +170,81 @@ def optimise(
             {"type": "eq", "fun": lambda x: np.array([np.sum(x[layout.dt_slice]) - req.finish_time]),
              "jac": lambda x: g[None, :]}
         )
-    bounds = _bounds(setting, layout, req)
+    bounds = np.array(_bounds(setting, layout, req), dtype=float)
     if fixed_dt:
         dt0 = x0[layout.dt_slice]
-        bounds[layout.n_q :] = [(float(d), float(d)) for d in dt0]
+        bounds[layout.n_q :] = np.stack([dt0, dt0], axis=1)
+    if not trust:
+        res = _slsqp(fun, x0, bounds, cons, req.max_iter)
+        return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
+    return _trust_region(fun, prob, cons, x0, bounds, layout, req.max_iter)
+
+
+def _slsqp(fun, x0, bounds, cons, maxiter):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        res = minimize(
-            fun, x0, jac=True, method="SLSQP", bounds=bounds, constraints=cons,
-            options={"maxiter": req.max_iter, "ftol": 1e-7},
+        return minimize(
+            fun, x0, jac=True, method="SLSQP", bounds=[tuple(b) for b in bounds],
+            constraints=cons, options={"maxiter": maxiter, "ftol": 1e-7},
         )
-    return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
+
+
+def _violation(prob: Problem, cons, x: np.ndarray) -> float:
+    v = max(0.0, -float(np.min(prob.inequalities(x)[0])))
+    for c in cons[1:]:
+        v = max(v, float(np.max(np.abs(c["fun"](x)))))
+    return v
+
+
+def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
+    """SLSQP inside a box trust region (waypoints +-radius rad, intervals x/÷ (1+radius)).
+
+    SLSQP's first quasi-Newton steps can jump far outside the region where the
+    linearised direction constraints mean anything (the time objective shrinks every
+    interval at once); a box keeps each step local. A step is accepted when it lowers the
+    objective without leaving the feasible set (or lowers the violation while infeasible).
+    """
+    x = np.asarray(x0, dtype=float)
+    fx, vx = fun(x)[0], _violation(prob, cons, x)
+    radius, iters, converged, msg = 0.15, 0, False, "trust region shrank"
+    while iters < max_iter and radius > 2e-3:
+        box = bounds.copy()
+        box[: layout.n_q, 0] = np.maximum(bounds[: layout.n_q, 0], x[: layout.n_q] - radius)
+        box[: layout.n_q, 1] = np.minimum(bounds[: layout.n_q, 1], x[: layout.n_q] + radius)
+        d = x[layout.dt_slice]
+        dl, du = bounds[layout.n_q :, 0], bounds[layout.n_q :, 1]
+        fixed = dl == du
+        box[layout.n_q :, 0] = np.where(fixed, dl, np.maximum(dl, d / (1 + radius)))
+        box[layout.n_q :, 1] = np.where(fixed, du, np.minimum(du, d * (1 + radius)))
+        res = _slsqp(fun, x, box, cons, 30)
+        iters += max(int(res.nit), 1)
+        xn = np.asarray(res.x, dtype=float)
+        fn, vn = fun(xn)[0], _violation(prob, cons, xn)
+        feasible_step = vn <= 1e-6 and (vx > 1e-6 or fn < fx - 1e-9)
+        if feasible_step or (vx > 1e-6 and vn < vx):
+            step = np.max(np.abs(xn - x)[: layout.n_q]) if layout.n_q else 0.0
+            small = abs(fx - fn) <= 1e-6 * max(1.0, abs(fx))
+            x, fx, vx = xn, fn, vn
+            if res.success and step < 0.5 * radius and vx <= 1e-6:
+                converged, msg = True, "converged inside the trust region"
+                if small:
+                    break
+            radius = min(0.3, radius * 1.5)
+        else:
+            radius *= 0.4
+    if vx <= 1e-6 and not converged:
+        converged, msg = True, msg + " at a feasible point"
+    return x, iters, converged and vx <= 1e-6, msg
 
 
 def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt:
     """One optimisation from ``x0`` followed by the dense check (refining once if needed)."""
     layout = Layout(req.n_segments)
     checker = check_setting(setting, req)
-    x, it, ok, msg = optimise(req, setting, layout, x0, req.per_segment, **kw)
+    # feasibility first (a few iterations), then the objective from that feasible point
+    xf, it0, _, _ = optimise(req, setting, layout, x0, req.per_segment, objective="none", **kw)
+    x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, **kw)
+    it += it0
     chk = _check_x(checker, req, layout, x)
     if not chk.ok and ok:
         # the optimizer's samples passed but the dense check did not: refine the sampling

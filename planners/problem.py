@@ -93,6 +93,9 @@ def _linear_jac(w: np.ndarray, dw: np.ndarray, q: np.ndarray, layout: Layout) ->
     return out
 
 
+END_TAU = 0.02
+"""Fraction of the first/last segment of the extra samples next to both ends."""
+
 KS_RHO = 60.0
 """Sharpness of the Kreisselmeier-Steinhauser aggregation of long constraint groups."""
 
@@ -260,7 +263,12 @@ class Problem:
     def __init__(self, layout: Layout, setting: Setting, per_segment: int) -> None:
         self.layout = layout
         self.setting = setting
-        self.seg, self.tau = fractions_uniform(layout.n, per_segment)
+        seg, tau = fractions_uniform(layout.n, per_segment)
+        # two extra samples right after the start and before the end, so the entry and
+        # exit translations (rules 2, 3) are the near-limit directions a dense check sees
+        n = layout.n
+        self.seg = np.concatenate([seg[:1], [0], seg[1:-1], [n - 1], seg[-1:]])
+        self.tau = np.concatenate([tau[:1], [END_TAU], tau[1:-1], [1.0 - END_TAU], tau[-1:]])
         self._ev: Evaluation | None = None
         self._cons: tuple[np.ndarray, np.ndarray] | None = None
         self.n_evals = 0

@@ -1,0 +1,371 @@
+"""Tests of the heightmap soil model: conservation, scooping, pushing, spilling, FEE."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from excav_gym.config import BucketGeometry
+from excav_gym.soil import (
+    SoilModel,
+    SoilParams,
+    SoilRandomization,
+    SoilStep,
+    capacity_fraction,
+    fee_force,
+)
+from excav_gym.terrain import Heightmap, flat, smooth_random
+
+BUCKET = BucketGeometry()
+LATERAL = np.array([0.0, 1.0, 0.0])  # DigPlane(swing=0).normal
+SURFACE = 0.2
+
+
+def small_flat(z: float = SURFACE) -> Heightmap:
+    return flat(z, x_range=(0.3, 1.0), y_range=(-0.2, 0.2))
+
+
+def unit(deg: float) -> np.ndarray:
+    """In-plane (swing 0) unit vector at angle ``deg`` from +x toward +z."""
+    a = math.radians(deg)
+    return np.array([math.cos(a), 0.0, math.sin(a)])
+
+
+def pose(tip: np.ndarray, heading_deg: float) -> tuple[np.ndarray, np.ndarray]:
+    tip = np.asarray(tip, dtype=float)
+    return tip, tip - BUCKET.plate_length * unit(heading_deg)
+
+
+def volume_scale(model: SoilModel) -> float:
+    return float(np.abs(model.heights).sum()) * model.cell_area + model.held_volume
+
+
+def scoop(model: SoilModel, r0: float = 0.7, radius: float = 0.06, speed: float = 0.05):
+    """Enter at r0, turn translation and heading clockwise from -100 deg to -250 deg
+    (heading 10 deg counter-clockwise of the translation, so rule 5 holds), leave."""
+    dt = 1.0 / 240.0
+    th0, th1 = -100.0, -250.0
+    n = int(radius * math.radians(th0 - th1) / speed / dt)
+    tip = np.array([r0, 0.0, SURFACE])
+    steps, tips = [], []
+    for k in range(n + 60):
+        f = min(k / n, 1.0)
+        th = th0 + (th1 - th0) * f
+        v = speed * unit(th)
+        tip = tip + v * dt
+        t, heel = pose(tip, th + 10.0)
+        steps.append(model.step(t, heel, LATERAL, v, dt))
+        tips.append(t)
+    return steps, np.array(tips)
+
+
+# --------------------------------------------------------------------- params
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("density", 0.0),
+        ("density", -5.0),
+        ("density", math.inf),
+        ("friction_angle", 0.0),
+        ("friction_angle", math.pi / 2),
+        ("repose_angle", 2.0),
+        ("soil_metal_friction", -0.1),
+        ("cohesion", -1.0),
+        ("surcharge", math.nan),
+    ],
+)
+def test_bad_params_raise_naming_the_value(field: str, value: float) -> None:
+    with pytest.raises(ValueError, match=rf"{field}={value!r}"):
+        SoilParams(**{field: value})
+
+
+def test_randomization_samples_within_ranges_and_rejects_bad_ranges() -> None:
+    rnd = SoilRandomization()
+    a = [rnd.sample(np.random.default_rng(3)) for _ in range(2)]
+    assert a[0] == a[1]  # seeded
+    for p in (rnd.sample(np.random.default_rng(s)) for s in range(20)):
+        assert rnd.density[0] <= p.density <= rnd.density[1]
+        assert rnd.friction_angle[0] <= p.friction_angle <= rnd.friction_angle[1]
+    with pytest.raises(ValueError, match="density"):
+        SoilRandomization(density=(2000.0, 1000.0))
+    with pytest.raises(ValueError, match="cohesion=-1.0"):
+        SoilRandomization(cohesion=(-1.0, 10.0))
+
+
+def test_step_rejects_bad_inputs() -> None:
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    tip = np.array([0.6, 0.0, 0.3])
+    with pytest.raises(ValueError, match="heading"):
+        m.step(tip, tip, LATERAL, np.zeros(3), 0.01)
+    with pytest.raises(ValueError, match="dt"):
+        m.step(tip, tip + [0.07, 0, 0], LATERAL, np.zeros(3), 0.0)
+    with pytest.raises(ValueError, match="tip_velocity"):
+        m.step(tip, tip + [0.07, 0, 0], LATERAL, [0.0, math.nan, 0.0], 0.01)
+    with pytest.raises(ValueError, match="lateral"):
+        m.step(tip, tip + [0.07, 0, 0], [0.0, 0.0, 1.0], np.zeros(3), 0.01)
+
+
+# --------------------------------------------------------------------- capacity
+def test_capacity_depends_on_tilt() -> None:
+    frac = capacity_fraction(
+        BUCKET.plate_length, BUCKET.back_height, math.radians(35.0), np.radians([-180, -45, 135])
+    )
+    flat_toward_robot, opening_down, curled = frac
+    assert opening_down == 0.0
+    assert 0.2 < flat_toward_robot < 0.5  # a heap sloping down to the open front
+    assert curled > 0.75  # plates form a V: nearly the whole box holds
+
+
+# --------------------------------------------------------------------- conservation
+step_strategy = st.tuples(
+    st.floats(0.25, 1.05),  # tip x (the grid spans 0.3 .. 1.0: some steps are off it)
+    st.floats(-0.25, 0.25),  # tip y
+    st.floats(0.10, 0.32),  # tip z (terrain about 0.15 .. 0.25)
+    st.floats(-180.0, 180.0),  # heading angle in the plane (deg)
+    st.floats(-0.3, 0.3),  # v_r
+    st.floats(-0.3, 0.3),  # v_z
+    st.floats(-0.6, 0.6),  # swing (rad)
+    st.floats(1e-3, 0.1),  # dt
+)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(
+    steps=st.lists(step_strategy, min_size=1, max_size=40),
+    held0=st.floats(0.0, 4e-4),
+    seed=st.integers(0, 3),
+    params=st.sampled_from(
+        [
+            SoilParams(),
+            SoilParams(cohesion=0.0, repose_angle=math.radians(30.0), surcharge=100.0),
+            SoilParams(density=1500.0, friction_angle=math.radians(40.0)),
+        ]
+    ),
+)
+def test_volume_is_conserved_over_random_trajectories(steps, held0, seed, params) -> None:
+    base = smooth_random(seed, base_z=SURFACE, x_range=(0.3, 1.0), y_range=(-0.2, 0.2))
+    m = SoilModel(base, BUCKET, params)
+    m.reset(held_volume=held0)
+    v0 = m.total_volume()
+    for x, y, z, hdeg, vr, vz, swing, dt in steps:
+        er = np.array([math.cos(swing), math.sin(swing), 0.0])
+        lat = np.array([-math.sin(swing), math.cos(swing), 0.0])
+        h = math.cos(math.radians(hdeg)) * er + [0.0, 0.0, math.sin(math.radians(hdeg))]
+        tip = np.array([x, y, z])
+        res = m.step(tip, tip - BUCKET.plate_length * h, lat, vr * er + [0, 0, vz], dt)
+        assert 0.0 <= res.held_volume <= BUCKET.volume + 1e-15
+        assert res.cut_volume == pytest.approx(res.collected_volume + res.displaced_volume)
+        assert np.all(np.isfinite(res.force))
+    assert np.all(np.isfinite(m.heights))
+    assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
+
+
+def test_random_walk_exercises_every_branch_and_conserves() -> None:
+    """A seeded bucket wandering through the surface: it cuts, collects, pushes, spills."""
+    rng = np.random.default_rng(7)
+    base = smooth_random(1, base_z=SURFACE, x_range=(0.3, 1.0), y_range=(-0.2, 0.2))
+    m = SoilModel(base, BUCKET, SoilParams())
+    v0 = m.total_volume()
+    tip, heading, seen = np.array([0.65, 0.0, SURFACE]), -120.0, set()
+    for _ in range(3000):
+        v = np.array([rng.normal(-0.02, 0.05), 0.0, rng.normal(0.0, 0.05)])
+        heading += rng.normal(0.0, 4.0)
+        tip = np.clip(tip + v / 60.0, [0.35, -0.1, SURFACE - 0.06], [0.95, 0.1, SURFACE + 0.05])
+        t, heel = pose(tip, heading)
+        r = m.step(t, heel, LATERAL, v, 1.0 / 60.0)
+        seen |= {
+            name
+            for name, hit in (
+                ("collect", r.collected_volume > 0),
+                ("displace", r.displaced_volume > 0),
+                ("push", r.pushing),
+                ("spill", r.spilled_volume > 0),
+            )
+            if hit
+        }
+    assert seen == {"collect", "displace", "push", "spill"}
+    assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
+
+
+def test_deposits_off_the_grid_land_on_the_nearest_cells() -> None:
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    v0 = m.total_volume()
+    # push toward the robot with the underside at the grid's near edge (x0 = 0.3)
+    for k in range(60):
+        tip = np.array([0.31 - 0.002 * k, 0.0, SURFACE - 0.02 - 0.001 * k])
+        t, heel = pose(tip, -180.0)
+        m.step(t, heel, LATERAL, [-0.05, 0.0, -0.05], 0.04)
+    assert m.heights[0].max() > SURFACE  # the soil piled on the edge row
+    assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
+
+
+# --------------------------------------------------------------------- scenarios
+def test_scripted_scoop_digs_a_trench_and_fills_the_bucket() -> None:
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    v0 = m.total_volume()
+    steps, tips = scoop(m)
+    final = steps[-1]
+    assert not any(s.pushing for s in steps)  # rule 5 holds all along
+    assert 0.0 < final.held_volume <= final.capacity <= BUCKET.volume
+    assert final.held_mass == pytest.approx(final.held_volume * 1000.0)
+    assert final.held_volume > 0.3 * BUCKET.volume
+    # the terrain is lower where the tip passed below the surface
+    hm = m.heightmap()
+    below = tips[:, 2] < SURFACE - 0.01
+    assert below.sum() > 50
+    lowered = hm.height(tips[below, 0], tips[below, 1]) < SURFACE - 0.005
+    assert lowered.mean() > 0.9
+    assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
+
+
+def test_scoop_in_a_swung_plane_matches_the_straight_one() -> None:
+    """The cell geometry is frame-free: the same scoop in a plane swung by 30 deg."""
+    straight = SoilModel(small_flat(), BUCKET, SoilParams())
+    held_straight = scoop(straight)[0][-1].held_volume
+    swing = math.radians(30.0)
+    er = np.array([math.cos(swing), math.sin(swing), 0.0])
+    lat = np.array([-math.sin(swing), math.cos(swing), 0.0])
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    dt, speed, tip = 1.0 / 240.0, 0.05, np.array([0.55, 0.0, SURFACE]) + 0.1 * er
+    th0, th1 = -100.0, -250.0
+    n = int(0.06 * math.radians(th0 - th1) / speed / dt)
+    for k in range(n + 60):
+        f = min(k / n, 1.0)
+        th = math.radians(th0 + (th1 - th0) * f)
+        v = speed * (math.cos(th) * er + [0.0, 0.0, math.sin(th)])
+        tip = tip + v * dt
+        h = math.cos(th + math.radians(10)) * er + [0.0, 0.0, math.sin(th + math.radians(10))]
+        r = m.step(tip, tip - BUCKET.plate_length * h, lat, v, dt)
+    assert r.held_volume == pytest.approx(held_straight, rel=0.15)
+
+
+def test_pressing_with_the_underside_displaces_soil() -> None:
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    v0 = m.total_volume()
+    # plate flat, tip toward the robot (interior up), moving down and toward the robot
+    v = np.array([-0.03, 0.0, -0.03])
+    dt = 1.0 / 240.0
+    tip = np.array([0.7, 0.0, SURFACE - 0.005])
+    results = []
+    for _ in range(240):
+        tip = tip + v * dt
+        t, heel = pose(tip, -180.0)
+        results.append(m.step(t, heel, LATERAL, v, dt))
+    assert all(r.pushing for r in results)
+    assert all(r.held_volume == 0.0 for r in results)
+    cut = sum(r.cut_volume for r in results)
+    assert cut > 1e-5
+    assert sum(r.displaced_volume for r in results) == pytest.approx(cut)
+    ahead = m.heights[(m.xs < tip[0]) & (m.xs > tip[0] - 0.05)]
+    assert ahead.max() > SURFACE + 0.005  # the soil piled up ahead of the bucket
+    # pressing resists much more than cutting edge-first at the same depth
+    edge_first = fee_force(m.params, results[-1].depth, BUCKET.width, math.radians(45.0))
+    assert np.linalg.norm(results[-1].force) > 5.0 * edge_first
+    assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
+
+
+def test_tilting_a_full_bucket_open_downward_spills_onto_the_terrain() -> None:
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    tip = np.array([0.6, 0.0, SURFACE + 0.15])  # in the air
+    curled = m.capacity(math.radians(135.0))
+    m.reset(held_volume=curled)
+    t, heel = pose(tip, 135.0)
+    first = m.step(t, heel, LATERAL, np.zeros(3), 0.01)
+    assert first.spilled_volume == 0.0 and first.held_volume == pytest.approx(curled)
+    held, terrain = [first.held_volume], [m.terrain_volume()]
+    for deg in np.linspace(135.0, -45.0, 37)[1:]:  # clockwise until the opening faces down
+        t, heel = pose(tip, deg)
+        r = m.step(t, heel, LATERAL, np.zeros(3), 0.01)
+        held.append(r.held_volume)
+        terrain.append(m.terrain_volume())
+        assert r.held_volume <= r.capacity + 1e-18
+        assert terrain[-1] - terrain[-2] == pytest.approx(r.spilled_volume, rel=1e-9, abs=1e-15)
+    assert np.all(np.diff(held) <= 0.0)
+    assert held[-1] == 0.0
+    assert terrain[-1] - terrain[0] == pytest.approx(curled, rel=1e-9)
+    under = m.heightmap().height(tip[0], tip[1])
+    assert under > SURFACE  # the soil fell on the cells under the tip
+
+
+# --------------------------------------------------------------------- resistance
+def test_fee_force_is_quadratic_in_depth_for_cohesionless_soil() -> None:
+    p = SoilParams(cohesion=0.0)
+    rake = math.radians(45.0)
+    f = np.array([fee_force(p, d, BUCKET.width, rake) for d in (0.01, 0.02, 0.04)])
+    assert np.all(f > 0)
+    np.testing.assert_allclose(f[1:] / f[:-1], 4.0, rtol=1e-9)
+    assert fee_force(p, 0.0, BUCKET.width, rake) == 0.0
+    assert fee_force(p, -0.01, BUCKET.width, rake) == 0.0
+    # cohesion adds a term linear in depth; the total still grows with depth
+    c = [fee_force(SoilParams(), d, BUCKET.width, rake) for d in np.linspace(0.002, 0.1, 20)]
+    assert np.all(np.diff(c) > 0)
+    assert fee_force(SoilParams(), 0.02, BUCKET.width, rake) > f[1]
+
+
+def drag_force(depth: float, params: SoilParams) -> SoilStep:
+    m = SoilModel(small_flat(), BUCKET, params)
+    tip = np.array([0.7, 0.0, SURFACE - depth])
+    t, heel = pose(tip, -170.0)
+    return m.step(t, heel, LATERAL, [-0.05, 0.0, 0.0], 1.0 / 240.0)
+
+
+def test_model_force_opposes_motion_grows_with_depth_and_vanishes_above() -> None:
+    p = SoilParams(cohesion=0.0)
+    r1, r2 = drag_force(0.02, p), drag_force(0.04, p)
+    assert r1.depth == pytest.approx(0.02) and not r1.pushing
+    assert r1.force[0] > 0.0  # the bucket moves toward -x
+    np.testing.assert_allclose(r1.force[1:], 0.0, atol=1e-12)
+    assert np.linalg.norm(r2.force) / np.linalg.norm(r1.force) == pytest.approx(4.0, rel=1e-6)
+    above = drag_force(-0.01, SoilParams())
+    assert above.depth == 0.0 and np.all(above.force == 0.0)
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    t, heel = pose(np.array([0.7, 0.0, SURFACE - 0.03]), -170.0)
+    still = m.step(t, heel, LATERAL, np.zeros(3), 0.01)
+    assert np.all(still.force == 0.0)
+
+
+# --------------------------------------------------------------------- bookkeeping
+def test_dirty_region_covers_the_changed_cells_and_resets() -> None:
+    m = SoilModel(small_flat(), BUCKET, SoilParams())
+    assert m.dirty_region() is None
+    before = m.heights.copy()
+    scoop(m)
+    box = m.dirty_region()
+    assert box is not None
+    i0, i1, j0, j1 = box
+    changed = np.argwhere(m.heights != before)
+    assert changed.size > 0
+    assert np.all((changed[:, 0] >= i0) & (changed[:, 0] < i1))
+    assert np.all((changed[:, 1] >= j0) & (changed[:, 1] < j1))
+    assert m.dirty_region() is None
+
+
+def test_reset_restores_terrain_and_settle_conserves() -> None:
+    base = small_flat()
+    m = SoilModel(base, BUCKET, SoilParams())
+    scoop(m)
+    v = m.total_volume()
+    m.settle(20)
+    assert abs(m.total_volume() - v) <= 1e-9 * volume_scale(m)
+    m.reset()
+    assert m.held_volume == 0.0
+    np.testing.assert_array_equal(m.heights, base.heights)
+
+
+def test_step_is_fast_enough() -> None:
+    """Lenient guard (the target is ~50 us per digging step on a 100 x 80 grid)."""
+    m = SoilModel(flat(SURFACE), BUCKET, SoilParams())  # 101 x 81 nodes
+    v = np.array([-0.05, 0.0, 0.0])
+    tips = [np.array([0.9, 0.0, SURFACE - 0.03]) + v * k / 240.0 for k in range(400)]
+    poses = [pose(t, -170.0) for t in tips]
+    start = time.process_time()
+    for t, heel in poses:
+        m.step(t, heel, LATERAL, v, 1.0 / 240.0)
+    per_step = (time.process_time() - start) / len(poses)
+    assert m.held_volume > 0.0
+    assert per_step < 1e-3

@@ -684,7 +684,7 @@ class SoilModel:
         abs_s = np.abs(dx * lx + dy * ly)  # lateral offset from the tip (m)
         band = abs_s <= half
         zlow = self._envelope(rr, band, cr, cz, path)
-        cut = collected = displaced = 0.0
+        collected = displaced = 0.0
         excess = np.maximum(w - zlow, 0.0)
         cut = float(excess.sum()) * self.cell_area
         if cut > 0.0:
@@ -701,7 +701,6 @@ class SoilModel:
             if not self._deposit(w, ahead, displaced):
                 far = sigma * (front + res)
                 self._deposit_at(displaced, tx + far * erx, ty + far * ery)
-        if displaced > 0.0:
             if self._relax_clock >= _RELAX_PERIOD * (1.0 - 1e-9):
                 self._relax_clock = 0.0
                 self._relax(w, zlow == np.inf)

@@ -351,7 +351,9 @@ class SoilModel:
     """Mutable heightmap soil around a bucket; see the module docstring for the physics.
 
     ``heights`` is the model's own ``[nx, ny]`` copy (m, world ``z``), changed in place by
-    :meth:`step`; ``held_volume`` (m^3) is the soil in the bucket.
+    :meth:`step` (a new array after :meth:`reset`); ``held_volume`` (m^3) is the soil in
+    the bucket. :meth:`dirty_region` tells which cells changed (for a PyBullet
+    heightfield update). ``total_volume()`` is conserved by every method but ``reset``.
     """
 
     heights: np.ndarray
@@ -473,7 +475,7 @@ class SoilModel:
         count = int(np.count_nonzero(mask))
         if count == 0:
             return False
-        w += mask * (volume / (count * self.cell_area))
+        np.add(w, volume / (count * self.cell_area), out=w, where=mask)
         return True
 
     def _deposit_cone(self, volume: float, x: float, y: float) -> None:
@@ -703,7 +705,7 @@ class SoilModel:
                 self._deposit_at(displaced, tx + far * erx, ty + far * ery)
             if self._relax_clock >= _RELAX_PERIOD * (1.0 - 1e-9):
                 self._relax_clock = 0.0
-                self._relax(w, zlow == np.inf)
+                self._relax(w, np.isinf(zlow))
             self._hmax = max(self._hmax, float(w.max()))
         if cut > 0.0:
             self._mark(i0, i1, j0, j1)

@@ -23,6 +23,8 @@ from excav_gym.rules import (
     DigSamples,
     evaluate_rules,
     forward_translations,
+    path_translation_matrix,
+    path_translations,
     path_samples,
     rule_summary,
 )
@@ -139,9 +141,9 @@ def test_valid_scoop_satisfies_every_rule() -> None:
     assert summ == {n: 0.0 for n in NAMES}
 
 
-def test_valid_scoop_with_forward_difference_translations() -> None:
+def test_valid_scoop_with_path_translations() -> None:
     sc = scoop()
-    t = forward_translations(sc.p)
+    t = path_translations(sc.p)
     ha = _angle(t) + 10 * DEG
     s = path_samples(sc.p, _dirs(ha), np.zeros(M), np.zeros(M))
     np.testing.assert_array_equal(s.t, t)
@@ -224,7 +226,7 @@ def test_break_rule4_counter_clockwise_translation_wiggle() -> None:
     _set_t_angle(sc, K, sc.t_angle[K] + step + 2 * DEG)
     summ = summary(sc.samples())
     assert_only(summ, "rule4")
-    assert summ["rule4"] == pytest.approx(math.sin(2 * DEG))
+    assert summ["rule4"] == pytest.approx(math.sin(2 * DEG) - CFG.turn_tol)
 
 
 def test_break_rule5_heading_clockwise_of_translation_below() -> None:
@@ -262,7 +264,7 @@ def test_break_rule8_counter_clockwise_heading_wiggle() -> None:
     sc.ha[K] += step + 2 * DEG  # leads the translation even more: rule 5 still holds
     summ = summary(sc.samples())
     assert_only(summ, "rule8")
-    assert summ["rule8"] == pytest.approx(math.sin(2 * DEG))
+    assert summ["rule8"] == pytest.approx(math.sin(2 * DEG) - CFG.heading_turn_tol)
 
 
 @pytest.mark.parametrize(
@@ -271,7 +273,7 @@ def test_break_rule8_counter_clockwise_heading_wiggle() -> None:
         ("rule1", "surface_tol", 0.011),
         ("rule4", "turn_tol", math.sin(3 * DEG)),
         ("rule5", "push_tol", math.sin(6 * DEG)),
-        ("rule8", "turn_tol", math.sin(3 * DEG)),
+        ("rule8", "heading_turn_tol", math.sin(3 * DEG)),
     ],
 )
 def test_tolerances_relax_their_rule(rule: str, field: str, value: float) -> None:
@@ -418,3 +420,10 @@ def test_jacobians_match_central_differences() -> None:
             np.testing.assert_allclose(
                 getattr(r, key), fd, rtol=1e-6, atol=1e-7, err_msg=f"{name} {key}"
             )
+
+
+def test_path_translations_are_central_inside_and_one_sided_at_the_ends() -> None:
+    p = np.array([[0.0, 0.0], [1.0, 0.0], [3.0, 1.0], [6.0, 3.0]])
+    t = path_translations(p)
+    np.testing.assert_allclose(t, [[1, 0], [1.5, 0.5], [2.5, 1.5], [3, 2]])
+    np.testing.assert_allclose(path_translation_matrix(4) @ p, t)

@@ -1,0 +1,124 @@
+"""The observation vector: layout, normalisation and the builder.
+
+A float32 vector, each feature scaled to roughly ``[-1, 1]`` and clipped into
+``[-BOUND, BOUND]`` (the space's finite bounds). :data:`LAYOUT` lists the features in
+order (``ObservationBuilder.slices`` maps a name to its slice):
+
+=================  ====  ==========================================================
+``q``              4     active joints, ``(q - mid) / half_range`` of the limits
+``qd``             4     joint velocities / ``vmax``
+``tip``            2     tip ``((r - 0.7) / 0.4, z / 0.3)`` in the digging plane (m)
+``heading``        2     ``(cos, sin)`` of the heading angle
+``tip_velocity``   2     in-plane tip velocity / 0.3 m/s
+``profile``        P     current soil surface minus tip height / 0.1 m at ``P`` points
+                         from ``r_tip - behind`` to ``r_tip + ahead`` along the plane
+``kbf``            1     ``K_bf`` so far / 3
+``target``         2     target band ``(lo, hi)`` / 3
+``held``           1     held soil / bucket volume
+``time_left``      1     remaining fraction of the episode
+``in_soil``        1     1 when the tip is below the reference (pre-dig) surface
+``depth``          1     tip depth below the reference surface / 0.1 m
+=================  ====  ==========================================================
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium import spaces
+
+from excav_gym.config import RobotConfig
+
+BOUND: float = 5.0
+"""Observation bounds ``[-BOUND, BOUND]`` (every feature is clipped into them)."""
+
+R_CENTRE, R_SCALE, Z_SCALE = 0.7, 0.4, 0.3
+V_SCALE, PROFILE_SCALE, KBF_SCALE = 0.3, 0.1, 3.0
+
+
+def layout(profile_points: int) -> tuple[tuple[str, int], ...]:
+    """``(name, size)`` of every feature, in order."""
+    return (
+        ("q", 4),
+        ("qd", 4),
+        ("tip", 2),
+        ("heading", 2),
+        ("tip_velocity", 2),
+        ("profile", int(profile_points)),
+        ("kbf", 1),
+        ("target", 2),
+        ("held", 1),
+        ("time_left", 1),
+        ("in_soil", 1),
+        ("depth", 1),
+    )
+
+
+LAYOUT = layout(16)
+"""The default layout (16 profile points)."""
+
+
+class ObservationBuilder:
+    """Builds the observation from plain floats; owns the space and the layout."""
+
+    def __init__(
+        self,
+        robot: RobotConfig,
+        profile_points: int = 16,
+        profile_range: tuple[float, float] = (0.25, 0.1),
+        bucket_volume: float = 4.0e-4,
+    ) -> None:
+        self.layout = layout(profile_points)
+        self.slices: dict[str, slice] = {}
+        k = 0
+        for name, size in self.layout:
+            self.slices[name] = slice(k, k + size)
+            k += size
+        self.size = k
+        lo, hi = np.asarray(robot.position_lower), np.asarray(robot.position_upper)
+        self._mid = 0.5 * (lo + hi)
+        self._inv_half = 2.0 / (hi - lo)
+        self._inv_vmax = 1.0 / np.asarray(robot.vmax)
+        behind, ahead = profile_range
+        self.profile_offsets = np.linspace(-behind, ahead, int(profile_points))
+        self._inv_volume = 1.0 / bucket_volume
+        self.space = spaces.Box(-BOUND, BOUND, shape=(self.size,), dtype=np.float32)
+        self._buf = np.zeros(self.size)
+
+    def build(
+        self,
+        q: np.ndarray,
+        qd: np.ndarray,
+        tip: tuple[float, float],
+        heading: tuple[float, float],
+        tip_velocity: tuple[float, float],
+        profile: np.ndarray,
+        kbf: float,
+        target: tuple[float, float],
+        held: float,
+        time_left: float,
+        in_soil: bool,
+        depth: float,
+    ) -> np.ndarray:
+        """The observation (a new float32 array). ``profile`` holds the surface heights
+        (m) at ``tip r + profile_offsets``; ``held`` is in m^3."""
+        b, s = self._buf, self.slices
+        b[s["q"]] = (q - self._mid) * self._inv_half
+        b[s["qd"]] = qd * self._inv_vmax
+        k = s["tip"].start
+        b[k] = (tip[0] - R_CENTRE) / R_SCALE
+        b[k + 1] = tip[1] / Z_SCALE
+        b[k + 2] = heading[0]
+        b[k + 3] = heading[1]
+        b[k + 4] = tip_velocity[0] / V_SCALE
+        b[k + 5] = tip_velocity[1] / V_SCALE
+        b[s["profile"]] = (profile - tip[1]) / PROFILE_SCALE
+        k = s["kbf"].start
+        b[k] = kbf / KBF_SCALE
+        b[k + 1] = target[0] / KBF_SCALE
+        b[k + 2] = target[1] / KBF_SCALE
+        b[k + 3] = held * self._inv_volume
+        b[k + 4] = time_left
+        b[k + 5] = 1.0 if in_soil else 0.0
+        b[k + 6] = depth / PROFILE_SCALE
+        np.clip(b, -BOUND, BOUND, out=b)
+        return b.astype(np.float32)

@@ -1,0 +1,68 @@
+"""A light record of one episode, for plots: the tip path, headings and terrain profiles.
+
+The environment appends one sample per step (plain floats, no copies of the grid) and
+builds an :class:`EpisodeRecord` snapshot on request (``UR5DigEnv.episode_record()``),
+with the terrain profile along the episode's starting digging plane before (reference)
+and now (the soil's current heights).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class EpisodeRecord:
+    """One episode in the digging plane of its start (``swing``, ``lateral``).
+
+    ``r`` [n] abscissae (m) of the profiles ``before`` and ``after`` (m); ``tips`` [m, 2]
+    tip ``(r, z)``; ``headings`` [m, 2] unit headings; ``kbf``/``cost``/``held`` [m]
+    per-sample values; ``target`` the K_bf band; ``outcome`` the termination reason.
+    """
+
+    swing: float
+    lateral: float
+    r: np.ndarray
+    before: np.ndarray
+    after: np.ndarray
+    tips: np.ndarray
+    headings: np.ndarray
+    kbf: np.ndarray
+    cost: np.ndarray
+    held: np.ndarray
+    target: tuple[float, float]
+    outcome: str = ""
+    bucket_volume: float = 4.0e-4
+
+
+@dataclass
+class RecordBuffer:
+    """Per-step samples appended by the environment."""
+
+    tips: list = field(default_factory=list)
+    headings: list = field(default_factory=list)
+    kbf: list = field(default_factory=list)
+    cost: list = field(default_factory=list)
+    held: list = field(default_factory=list)
+
+    def clear(self) -> None:
+        for v in (self.tips, self.headings, self.kbf, self.cost, self.held):
+            v.clear()
+
+    def append(self, tip, heading, kbf: float, cost: float, held: float) -> None:
+        self.tips.append(tip)
+        self.headings.append(heading)
+        self.kbf.append(kbf)
+        self.cost.append(cost)
+        self.held.append(held)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            "tips": np.asarray(self.tips, dtype=float).reshape(-1, 2),
+            "headings": np.asarray(self.headings, dtype=float).reshape(-1, 2),
+            "kbf": np.asarray(self.kbf, dtype=float),
+            "cost": np.asarray(self.cost, dtype=float),
+            "held": np.asarray(self.held, dtype=float),
+        }

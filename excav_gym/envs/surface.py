@@ -1,0 +1,72 @@
+"""Fast bilinear queries on a node-height array (the environment's hot path).
+
+The same surface as :class:`excav_gym.terrain.Heightmap` (bilinear between nodes, clamped
+to the edge values outside the grid, a point on a cell border belongs to the cell on its
+``+x``/``+y`` side, the last row/column to the last cell), for a single point with
+``math`` and for a handful of points with lean numpy. It reads a live array, so it
+follows the soil model's heights without copies. The tests check it against
+``Heightmap.height``/``gradient``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class Surface:
+    """Bilinear surface over ``heights [nx, ny]`` (m) with node ``[0, 0]`` at ``origin``."""
+
+    def __init__(self, heights: np.ndarray, origin: tuple[float, float], resolution: float):
+        self.heights = heights
+        self.x0, self.y0 = float(origin[0]), float(origin[1])
+        self.res = float(resolution)
+        self.inv = 1.0 / self.res
+        self.nx, self.ny = heights.shape
+
+    def _cell(self, x: float, y: float) -> tuple[int, int, float, float]:
+        u = (x - self.x0) * self.inv
+        v = (y - self.y0) * self.inv
+        u = min(max(u, 0.0), self.nx - 1.0)
+        v = min(max(v, 0.0), self.ny - 1.0)
+        i = min(int(u), self.nx - 2)
+        j = min(int(v), self.ny - 2)
+        return i, j, u - i, v - j
+
+    def height(self, x: float, y: float) -> float:
+        """Height (m) at world ``(x, y)``."""
+        i, j, s, t = self._cell(x, y)
+        h = self.heights
+        a, b = h[i, j], h[i, j + 1]
+        c, d = h[i + 1, j], h[i + 1, j + 1]
+        return float((1.0 - s) * ((1.0 - t) * a + t * b) + s * ((1.0 - t) * c + t * d))
+
+    def height_slope(self, x: float, y: float, dx: float, dy: float) -> tuple[float, float]:
+        """Height (m) and slope along the horizontal unit direction ``(dx, dy)`` (m/m).
+
+        Outside the grid the clamped direction has zero derivative (as ``Heightmap``).
+        """
+        u = (x - self.x0) * self.inv
+        v = (y - self.y0) * self.inv
+        in_x = -1e-9 <= u <= self.nx - 1 + 1e-9
+        in_y = -1e-9 <= v <= self.ny - 1 + 1e-9
+        i, j, s, t = self._cell(x, y)
+        h = self.heights
+        a, b = float(h[i, j]), float(h[i, j + 1])
+        c, d = float(h[i + 1, j]), float(h[i + 1, j + 1])
+        z = (1.0 - s) * ((1.0 - t) * a + t * b) + s * ((1.0 - t) * c + t * d)
+        gx = ((1.0 - t) * (c - a) + t * (d - b)) * self.inv if in_x else 0.0
+        gy = ((1.0 - s) * (b - a) + s * (d - c)) * self.inv if in_y else 0.0
+        return z, gx * dx + gy * dy
+
+    def heights_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Heights (m) at world points ``x, y`` (1-D arrays of equal length)."""
+        u = np.clip((x - self.x0) * self.inv, 0.0, self.nx - 1.0)
+        v = np.clip((y - self.y0) * self.inv, 0.0, self.ny - 1.0)
+        i = np.minimum(u.astype(np.intp), self.nx - 2)
+        j = np.minimum(v.astype(np.intp), self.ny - 2)
+        s = u - i
+        t = v - j
+        h = self.heights
+        low = h[i, j] + t * (h[i, j + 1] - h[i, j])
+        high = h[i + 1, j] + t * (h[i + 1, j + 1] - h[i + 1, j])
+        return low + s * (high - low)

@@ -1,0 +1,216 @@
+"""The digging task: what an episode starts from and when it ends.
+
+:meth:`DigTask.sample` draws an :class:`Episode` from the environment's random generator:
+the terrain (flat, slope or smooth random, weighted; or one fixed terrain), the soil
+parameters (:class:`~excav_gym.soil.SoilRandomization`), the target ``K_bf`` band and a
+start configuration that holds the bucket tip 2-6 cm above the surface at ``x`` in
+``[0.55, 0.85]`` m with the heading about -135 deg (elbow up, by closed-form IK).
+:func:`judge` decides termination: failure (a joint at its limit, an arm link touching
+the terrain, a clearance point below the surface) or the bucket leaving the terrain after
+having been in it, successfully (holding more than ``min_fill`` of the bucket volume,
+heading up within rule 7's cone, ``K_bf`` in the band) or not.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from excav_gym.config import RobotConfig, RuleConfig
+from excav_gym.envs.config import TERRAIN_KINDS, TaskConfig
+from excav_gym.planar_arm import PlanarArm
+from excav_gym.rules import RULES
+from excav_gym.soil import SoilParams
+from excav_gym.terrain import Heightmap, flat, parse_spec, slope, smooth_random
+
+TERMINATION_REASONS = (
+    "",
+    "success",
+    "left_terrain",
+    "joint_limit",
+    "arm_contact",
+    "clearance",
+    "time_limit",
+)
+"""Values of ``info["terminated_reason"]`` ("" while the episode runs)."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    """The environment's terrain grid: world ``x_range``, ``y_range`` (m), ``resolution``."""
+
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+    resolution: float
+
+    def kwargs(self) -> dict:
+        return {"x_range": self.x_range, "y_range": self.y_range, "resolution": self.resolution}
+
+    def template(self) -> Heightmap:
+        return flat(0.0, **self.kwargs())
+
+    def resample(self, hm: Heightmap) -> Heightmap:
+        """``hm`` on this grid (bilinear; unchanged when the grids agree)."""
+        t = self.template()
+        if hm.heights.shape == t.heights.shape and hm.origin == t.origin and math.isclose(
+            hm.resolution, t.resolution
+        ):
+            return hm
+        gx, gy = np.meshgrid(t.xs, t.ys, indexing="ij")
+        return t.with_heights(hm.height(gx, gy))
+
+
+@dataclass(frozen=True)
+class Episode:
+    """One episode's draw: terrain (on the env grid), its kind, soil, target band and the
+    start (active joints ``q0`` and the tip's ``(r, z)``, heading angle, swing)."""
+
+    terrain: Heightmap
+    kind: str
+    soil: SoilParams
+    target: tuple[float, float]
+    q0: np.ndarray
+    start: tuple[float, float, float, float]
+
+
+def parse_terrain(terrain) -> tuple[str, Heightmap | None]:
+    """``terrain`` argument -> (mode, fixed map): ``None``/"mixed" -> weighted kinds;
+    "flat"/"slope"/"random" -> that kind with random parameters; a spec (``flat:Z``,
+    ``slope:Z:DEG``, ``random:SEED``), a ``.npz`` path or a :class:`Heightmap` -> fixed."""
+    if terrain is None or terrain == "mixed":
+        return "mixed", None
+    if isinstance(terrain, Heightmap):
+        return "fixed", terrain
+    if isinstance(terrain, str | os.PathLike):
+        if str(terrain) in TERRAIN_KINDS:
+            return str(terrain), None
+        return "fixed", parse_spec(str(terrain))
+    raise ValueError(
+        f"terrain={terrain!r} is invalid: allowed None, 'mixed', {', '.join(map(repr, TERRAIN_KINDS))}, "
+        "a spec flat:Z / slope:Z:DEG / random:SEED, a .npz path or a Heightmap"
+    )
+
+
+class DigTask:
+    """Episode sampling for one environment configuration."""
+
+    def __init__(
+        self,
+        cfg: TaskConfig,
+        robot: RobotConfig,
+        arm: PlanarArm,
+        grid: Grid,
+        terrain=None,
+        target: tuple[float, float] | None = None,
+        start_x: float | None = None,
+    ) -> None:
+        self.cfg, self.robot, self.arm, self.grid = cfg, robot, arm, grid
+        self.mode, fixed = parse_terrain(terrain)
+        self.fixed = grid.resample(fixed) if fixed is not None else None
+        if target is not None:
+            lo, hi = (float(v) for v in target)
+            if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo <= hi):
+                raise ValueError(f"target={target!r} is invalid: (lo, hi) with 0 <= lo <= hi")
+            target = (lo, hi)
+        self.target = target
+        if start_x is not None and not (0.3 <= float(start_x) <= 1.0):
+            raise ValueError(f"start_x={start_x!r} is invalid: allowed [0.3, 1.0] m")
+        self.start_x = None if start_x is None else float(start_x)
+        w = np.asarray(cfg.terrain_weights, dtype=float)
+        self._p = w / w.sum()
+
+    # ----------------------------------------------------------------- terrain
+    def _terrain(self, rng: np.random.Generator) -> tuple[str, Heightmap]:
+        if self.fixed is not None:
+            return "fixed", self.fixed
+        kind = self.mode if self.mode != "mixed" else TERRAIN_KINDS[rng.choice(3, p=self._p)]
+        c, g = self.cfg, self.grid.kwargs()
+        if kind == "flat":
+            return kind, flat(float(rng.uniform(*c.flat_z)), **g)
+        if kind == "slope":
+            return kind, slope(float(rng.uniform(*c.slope_z)), float(rng.uniform(*c.slope_deg)), **g)
+        return kind, smooth_random(
+            int(rng.integers(2**31 - 1)),
+            float(rng.uniform(*c.random_z)),
+            float(rng.uniform(*c.random_amplitude)),
+            c.random_length_scale,
+            max_tilt_deg=c.random_tilt_deg,
+            **g,
+        )
+
+    # ----------------------------------------------------------------- start
+    def start_ok(self, q: np.ndarray, hm: Heightmap) -> bool:
+        """Joints inside the limits (with margin) and every arm point above the terrain."""
+        lo = np.asarray(self.robot.position_lower) + 0.05
+        hi = np.asarray(self.robot.position_upper) - 0.05
+        if np.any(q < lo) or np.any(q > hi):
+            return False
+        heel = self.arm.heel_world(q)
+        if heel[2] <= float(hm.height(heel[0], heel[1])):
+            return False
+        for p in self.arm.points:
+            w = self.arm.point_world(q, p)
+            if w[2] - p.radius <= float(hm.height(w[0], w[1])):
+                return False
+        return True
+
+    def sample(self, rng: np.random.Generator, tries: int = 64) -> Episode:
+        """Draw an episode; raises ``RuntimeError`` when no valid start is found."""
+        c = self.cfg
+        kind, hm = self._terrain(rng)
+        soil = c.soil.sample(rng)
+        if self.target is not None:
+            target = self.target
+        else:
+            lo = float(rng.uniform(*c.target_lo))
+            target = (lo, lo + c.target_width)
+        lateral = self.arm.lateral
+        for _ in range(tries):
+            r = self.start_x if self.start_x is not None else float(rng.uniform(*c.start_x))
+            swing = float(rng.uniform(*c.swing))
+            x = math.cos(swing) * r - math.sin(swing) * lateral
+            y = math.sin(swing) * r + math.cos(swing) * lateral
+            z = float(hm.height(x, y)) + float(rng.uniform(*c.start_clearance))
+            heading = math.radians(float(rng.uniform(*c.start_heading_deg)))
+            try:
+                q = self.arm.ik(r, z, heading, swing, elbow_up=True)
+            except ValueError:
+                continue
+            if self.start_ok(q, hm):
+                return Episode(hm, kind, soil, target, q, (r, z, heading, swing))
+        raise RuntimeError(
+            f"no valid start found in {tries} tries on {kind} terrain {hm!r}: check "
+            "TaskConfig.start_x / start_clearance / start_heading_deg"
+        )
+
+
+# --------------------------------------------------------------------- outcome
+def joint_at_limit(q: np.ndarray, robot: RobotConfig, margin: float) -> bool:
+    lo, hi = robot.position_lower, robot.position_upper
+    return any(q[i] <= lo[i] + margin or q[i] >= hi[i] - margin for i in range(4))
+
+
+def heading_up(h: tuple[float, float], rules: RuleConfig) -> bool:
+    """Rule 7 holds for the heading ``h`` (inside the exit cone about up)."""
+    from excav_gym.rules import DigSamples
+
+    s = DigSamples(
+        p=np.zeros((2, 2)),
+        t=np.zeros((2, 2)),
+        h=np.array([h, h], dtype=float),
+        surface_z=np.zeros(2),
+        surface_slope=np.zeros(2),
+    )
+    return RULES["rule7"](s, rules, False).worst <= 0.0
+
+
+def success(held: float, volume: float, min_fill: float, h, rules, kbf: float, target) -> bool:
+    """The success test on leaving the terrain."""
+    return (
+        held > min_fill * volume
+        and heading_up(h, rules)
+        and target[0] <= kbf <= target[1]
+    )

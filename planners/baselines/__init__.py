@@ -1,0 +1,1 @@
+"""Baselines of the paper's experiments: the three-phase and the two-stage methods."""

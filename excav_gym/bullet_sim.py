@@ -153,7 +153,9 @@ class BulletSim:
         self.active_forces = [forces[JOINT_NAMES[i]] for i in ACTIVE_JOINTS]
         self.bucket_link = next(k for k, v in self._link_names.items() if v == BUCKET_LINK)
         self._contact_links = tuple(
-            k for k, v in sorted(self._link_names.items()) if k >= 0 and v not in _IGNORED_LINKS
+            k
+            for k, v in sorted(self._link_names.items())
+            if k >= 0 and v not in _IGNORED_LINKS and c.getCollisionShapeData(self.robot_id, k)
         )
         self._bucket_mass = float(c.getDynamicsInfo(self.robot_id, self.bucket_link)[0])
         # every joint starts with its default motor off; the active ones get velocity
@@ -302,20 +304,27 @@ class BulletSim:
             raise ValueError(f"unknown link {name!r}; links: {sorted(self._link_names.values())}")
         return np.array(self.client.getLinkState(self.robot_id, idx, computeForwardKinematics=1)[4])
 
-    def arm_terrain_contacts(self, margin: float = 0.0) -> tuple[str, ...]:
-        """Names (sorted) of the arm links other than the bucket and its frames that touch
-        the terrain (closer than ``margin`` m), by PyBullet closest-point queries.
+    def links_below(self, top: float | None = None) -> tuple[int, ...]:
+        """Indices of the arm links (bucket excluded) whose bounding box reaches below
+        ``top`` (m; default: the highest heightfield node): the only ones that can touch."""
+        top = self._terrain_max if top is None else float(top)
+        c, rid = self.client, self.robot_id
+        return tuple(k for k in self._contact_links if c.getAABB(rid, k)[0][2] <= top)
 
-        Links whose bounding box lies above the highest terrain node are skipped.
+    def arm_terrain_contacts(
+        self, margin: float = 0.0, links: tuple[int, ...] | None = None
+    ) -> tuple[str, ...]:
+        """Names (sorted) of the arm links other than the bucket and its frames that touch
+        the heightfield (closer than ``margin`` m), by PyBullet closest-point queries.
+
+        ``links`` restricts the query (default: :meth:`links_below` the terrain top).
         """
         c, rid, tid = self.client, self.robot_id, self.terrain_id
-        top = self._terrain_max + margin
-        names = []
-        for link in self._contact_links:
-            if c.getAABB(rid, link)[0][2] > top:
-                continue
-            if c.getClosestPoints(rid, tid, margin, linkIndexA=link):
-                names.append(self._link_names[link])
+        if links is None:
+            links = self.links_below(self._terrain_max + margin)
+        names = [
+            self._link_names[k] for k in links if c.getClosestPoints(rid, tid, margin, linkIndexA=k)
+        ]
         return tuple(sorted(names))
 
     # ----------------------------------------------------------------- terrain

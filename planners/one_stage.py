@@ -30,6 +30,8 @@ from planners.spline import MixedSpline
 
 OPT_CONE_SHRINK = math.radians(3.0)
 """The optimizer sees the rule cones narrowed by this much (a margin for the dense check)."""
+STALL_RTOL = 1e-3
+"""The trust-region loop stops once a feasible step improves the objective by less."""
 OPT_TURN_MARGIN = 1e-3
 """Rules 4/8 on the optimizer's samples demand a clockwise turn of at least this cross."""
 OPT_PUSH_MARGIN = 0.02
@@ -222,13 +224,14 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
         fn, vn = fun(xn)[0], _violation(prob, cons, xn)
         feasible_step = vn <= 1e-6 and (vx > 1e-6 or fn < fx - 1e-9)
         if feasible_step or (vx > 1e-6 and vn < vx):
-            step = np.max(np.abs(xn - x)[: layout.n_q]) if layout.n_q else 0.0
-            small = abs(fx - fn) <= 1e-6 * max(1.0, abs(fx))
+            dq = np.max(np.abs(xn - x)[: layout.n_q])
+            ddt = np.max(np.abs(np.log(xn[layout.dt_slice] / x[layout.dt_slice])))
+            interior = max(dq, ddt) < 0.5 * radius  # the box did not limit this step
+            small = abs(fx - fn) <= STALL_RTOL * max(1e-3, abs(fx))
             x, fx, vx = xn, fn, vn
-            if res.success and step < 0.5 * radius and vx <= 1e-6:
+            if vx <= 1e-6 and interior and (small or res.success):
                 converged, msg = True, "converged inside the trust region"
-                if small:
-                    break
+                break
             radius = min(0.3, radius * 1.5)
         else:
             radius *= 0.4

@@ -89,7 +89,7 @@ def plot_plan(result: PlanResult, req: PlanRequest, path: str | os.PathLike[str]
     if has:
         ax.plot(rz[:, 0], rz[:, 1], color="tab:blue", lw=2.0, label="bucket tip path")
         idx = np.unique(np.linspace(0, len(rz) - 1, N_ARROWS).round().astype(int))
-        size = 0.25 * max(r_hi - r_lo, float(np.ptp(rz[:, 1])), 0.04)
+        size = 0.15 * max(r_hi - r_lo, float(np.ptp(rz[:, 1])), 0.04)
         ax.quiver(
             rz[idx, 0], rz[idx, 1], hz[idx, 0] * size, hz[idx, 1] * size,
             angles="xy", scale_units="xy", scale=1.0, color="tab:red", width=0.004,

@@ -87,13 +87,16 @@ class ThreePhaseGrid:
     kbf_inset: float = 0.12
     drag: str = "horizontal"
     heading_lead_deg: float = 5.0
-    exit_lead_deg: float = 2.0
+    exit_heading: str = "follow"
+    exit_lead_deg: float = 10.0
     exit_margin_deg: float = 3.0
     samples: tuple[int, int, int] = (90, 120, 200)
     max_full_evals: int = 2000
     prune: bool = True
 
     def __post_init__(self) -> None:
+        if self.exit_heading not in ("follow", "least"):
+            raise ValueError(f"exit_heading={self.exit_heading!r} is invalid; allowed: follow, least")
         if self.drag not in ("horizontal", "surface"):
             raise ValueError(f"drag={self.drag!r} is invalid; allowed: horizontal, surface")
         if self.n_drag < 1:
@@ -217,10 +220,13 @@ def tip_paths(
     curl[:, -1, 1] = _surface(setting, curl[:, -1, 0])
 
     t_end = th_d - phi_end
-    psi_end = np.minimum(psi0, psi_top)
+    if grid.exit_heading == "follow":
+        psi_end = np.minimum(t_end + exit_lead, psi_top)
+    else:
+        psi_end = np.minimum(psi0, psi_top)
     frac = np.clip(phi_s / phi_end[:, None], 0.0, 1.0)
     psi_curl = psi0[:, None] + frac * (psi_end - psi0)[:, None]
-    valid &= (phi_end > 1e-3) & (psi_end >= t_end + exit_lead)
+    valid &= (phi_end > 1e-3) & (psi_end >= t_end) & (psi_end <= psi0)
     h_pen = np.broadcast_to(psi0[:, None], (C, n_p))
     h_drag = np.broadcast_to(psi0[:, None], (C, n_d))
     return TipPaths(params, [pen, drag, curl], [h_pen, h_drag, psi_curl], valid, phi_end, exit_len)

@@ -1,0 +1,466 @@
+"""``UR5DigEnv``: one excavation cycle with a PyBullet UR5 + bucket in heightmap soil.
+
+The environment only joins the pieces: :class:`~excav_gym.bullet_sim.BulletSim` (the
+physics), :class:`~excav_gym.soil.SoilModel` (the soil), :class:`~excav_gym.envs.pose.Poser`
+(closed-form kinematics), :class:`~excav_gym.envs.task.DigTask` (episode draws, success
+and failure), :class:`~excav_gym.envs.costs.DigCosts` (the eight rules as costs),
+:mod:`~excav_gym.envs.rewards` and :class:`~excav_gym.envs.observation.ObservationBuilder`.
+
+Control step (10 Hz): the normalised action times ``vmax`` becomes the velocity target of
+the four active joints; 24 physics steps (240 Hz) run with the soil force of the previous
+control step applied to the bucket in each; then the bucket pose (closed form, from the
+PyBullet joint states) steps the soil model once over the 0.1 s, whose new force and
+held-soil mass load the bucket for the next control step (a one-step lag). The PyBullet
+heightfield follows the soil heights (see :meth:`UR5DigEnv._sync_heightfield`).
+
+Swept volume and ``K_bf`` accumulate per step over the tip segment against the terrain
+as it was at reset (the paper's definition); ``excavated_volume`` is the soil the model
+holds in the bucket. See :mod:`excav_gym.envs.costs` for the cost definitions,
+:mod:`excav_gym.envs.rewards` for the reward and :mod:`excav_gym.envs.observation` for
+the observation layout.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from excav_gym.bullet_sim import BulletSim, Camera, TerrainGrid
+from excav_gym.config import from_dict
+from excav_gym.envs.config import EnvConfig, RewardWeights
+from excav_gym.envs.costs import RULE_NAMES, DigCosts, Sample
+from excav_gym.envs.observation import ObservationBuilder
+from excav_gym.envs.pose import Pose, Poser
+from excav_gym.envs.record import EpisodeRecord, RecordBuffer
+from excav_gym.envs.rewards import INFO_KEYS as REWARD_KEYS
+from excav_gym.envs.rewards import reward_terms, zero_terms
+from excav_gym.envs.surface import Surface
+from excav_gym.envs.task import DigTask, Grid, joint_at_limit, success
+from excav_gym.kinematics import load_arm
+from excav_gym.soil import SoilModel, SoilParams
+from excav_gym.swept_volume import swept_volume
+
+COST_KEYS: tuple[str, ...] = tuple(f"cost_{n}" for n in RULE_NAMES)
+
+INFO_KEYS: tuple[str, ...] = (
+    "cost",
+    *COST_KEYS,
+    "swept_volume",
+    "kbf",
+    "excavated_volume",
+    "is_success",
+    *REWARD_KEYS,
+    "terminated_reason",
+    "held_volume",
+    "soil_total_volume",
+    "target_lo",
+    "target_hi",
+    "in_soil",
+    "tip_depth",
+    "cut_volume",
+    "displaced_volume",
+    "spilled_volume",
+    "pushing",
+    "soil_force",
+    "arm_contacts",
+    "terrain_kind",
+    "step",
+)
+"""The keys of every ``info`` (reset and step), always all of them."""
+
+_SWEPT_MARGIN = 0.02  # m: the swept volume is summed when a tip is below surface + this
+_CONTACT_CHECK = 0.1  # m: PyBullet contact queries only when an arm point is this close
+
+
+def _finite_action(action: Any) -> np.ndarray:
+    a = np.asarray(action, dtype=np.float64).reshape(-1)
+    if a.shape != (4,):
+        raise ValueError(
+            f"action has shape {np.shape(action)}: 4 normalised joint velocities in [-1, 1] "
+            "are required"
+        )
+    if not np.all(np.isfinite(a)):
+        raise ValueError(
+            f"action contains NaN or inf: {a.tolist()}; expected finite values in [-1, 1]"
+        )
+    return np.clip(a, -1.0, 1.0)
+
+
+class UR5DigEnv(gym.Env):
+    """Dig one bucket of soil to a target fill factor ``K_bf`` without breaking the rules.
+
+    Keyword arguments: ``terrain`` (None/"mixed", "flat", "slope", "random", a spec
+    ``flat:Z`` / ``slope:Z:DEG`` / ``random:SEED``, a ``.npz`` path or a Heightmap),
+    ``target`` (fixed ``(lo, hi)`` band; default random), ``start_x`` (fixed start, m),
+    ``reward_mode`` ("dense" or "sparse"), ``reward_weights`` (a RewardWeights or a
+    dict; overrides the mode's defaults), ``cost_as_penalty`` (lambda: adds
+    ``-lambda * cost`` to the reward), ``config`` (an EnvConfig or a dict of its
+    fields), ``render_width``/``render_height`` (pixels) and ``camera`` (a Camera).
+    """
+
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        *,
+        terrain: Any = None,
+        target: tuple[float, float] | None = None,
+        start_x: float | None = None,
+        reward_mode: str = "dense",
+        reward_weights: RewardWeights | dict | None = None,
+        cost_as_penalty: float = 0.0,
+        config: EnvConfig | dict | None = None,
+        render_width: int = 320,
+        render_height: int = 240,
+        camera: Camera | None = None,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode={render_mode!r} is invalid; allowed: None, "
+                + ", ".join(map(repr, self.metadata["render_modes"]))
+            )
+        cfg = config if isinstance(config, EnvConfig) else from_dict(EnvConfig, config)
+        if reward_weights is None:
+            weights = RewardWeights.for_mode(reward_mode, cost=float(cost_as_penalty))
+        else:
+            if isinstance(reward_weights, dict):
+                reward_weights = from_dict(RewardWeights, reward_weights)
+            RewardWeights.for_mode(reward_mode)  # validates the mode
+            weights = reward_weights
+            if cost_as_penalty:
+                weights = replace(weights, cost=float(cost_as_penalty))
+        self.cfg = cfg = replace(cfg, reward=weights)
+        self.reward_mode = reward_mode
+        self.render_mode = render_mode
+        self.render_size = (int(render_width), int(render_height))
+        self.camera = camera or Camera()
+
+        self.robot = cfg.robot
+        self.arm = load_arm(cfg.robot)
+        self.poser = Poser(self.arm)
+        self.grid = Grid(cfg.grid_x, cfg.grid_y, cfg.grid_resolution)
+        template = self.grid.template()
+        self.task = DigTask(
+            cfg.task, cfg.robot, self.arm, self.grid, terrain=terrain, target=target,
+            start_x=start_x,
+        )
+        self.sim = BulletSim(
+            cfg.robot,
+            TerrainGrid(
+                template.heights.shape, template.origin, template.resolution, cfg.height_range
+            ),
+            gui=render_mode == "human",
+            solver_iterations=cfg.solver_iterations,
+        )
+        self.soil = SoilModel(template, cfg.robot.bucket, SoilParams())
+        self.costs = DigCosts(cfg.rules, cfg.min_speed)
+        self.obs_builder = ObservationBuilder(
+            cfg.robot, cfg.profile_points, cfg.profile_range, cfg.robot.bucket.volume
+        )
+        self.observation_space = self.obs_builder.space
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(4,), dtype=np.float32)
+        self._vmax = np.asarray(cfg.robot.vmax)
+        self._volume = cfg.robot.bucket.volume
+        self._record = RecordBuffer()
+        self._hf_heights = np.array(self.sim.terrain)
+        self._hf_box: tuple[int, int, int, int] | None = None
+        self._episode = None
+        self._started = False
+
+    # ----------------------------------------------------------------- helpers
+    def _sample(self, pose: Pose) -> Sample:
+        x, y, _ = pose.tip_world
+        z, slope = self._ref.height_slope(x, y, pose.lateral[1], -pose.lateral[0])
+        return Sample(pose.tip, pose.tip_velocity, pose.heading, z, slope)
+
+    def _heel_depth(self, pose: Pose) -> float:
+        x, y, z = pose.heel_world
+        return self._ref.height(x, y) - z
+
+    def _profile(self, pose: Pose) -> np.ndarray:
+        c, s = math.cos(pose.swing), math.sin(pose.swing)
+        lat = self.arm.lateral
+        r = pose.tip[0] + self.obs_builder.profile_offsets
+        return self._surface.heights_at(c * r - s * lat, s * r + c * lat)
+
+    def _clearance(self, pose: Pose) -> float:
+        """Smallest height (m) of an arm point's body above the current soil surface."""
+        h = self._surface.height
+        return min(
+            z - rad - h(x, y) for (x, y, z), rad in zip(pose.points_world, self.poser.radii, strict=True)
+        )
+
+    def _mark_dirty(self, box: tuple[int, int, int, int] | None) -> None:
+        if box is None:
+            return
+        b = self._hf_box
+        self._hf_box = box if b is None else (
+            min(b[0], box[0]), max(b[1], box[1]), min(b[2], box[2]), max(b[3], box[3])
+        )
+        self._soil_max = None
+
+    def _sync_heightfield(self, force: bool = False) -> None:
+        """Rewrite the PyBullet heightfield from the soil heights when they changed by
+        more than ``sync_tol`` since the last write (any change when ``force``).
+
+        Rewriting costs milliseconds, and the heightfield only serves arm-contact
+        queries, ray queries and rendering (the bucket-soil contact is the soil model),
+        so it is written lazily, right before one of those needs it."""
+        b = self._hf_box
+        if b is None:
+            return
+        i0, i1, j0, j1 = b
+        new = self.soil.heights
+        diff = float(np.max(np.abs(new[i0:i1, j0:j1] - self._hf_heights[i0:i1, j0:j1])))
+        if diff > (0.0 if force else self.cfg.sync_tol):
+            self.sim.set_terrain(new)
+            self._hf_heights[...] = new
+            self._hf_box = None
+        elif diff == 0.0:
+            self._hf_box = None
+
+    def _soil_top(self) -> float:
+        if self._soil_max is None:
+            self._soil_max = float(self.soil.heights.max())
+        return self._soil_max
+
+    def _arm_contacts(self, pose: Pose) -> tuple[str, ...]:
+        if self._clearance(pose) > _CONTACT_CHECK:
+            return ()
+        near = self.sim.links_below(self._soil_top())
+        if not near:
+            return ()
+        self._sync_heightfield()
+        return self.sim.arm_terrain_contacts(links=near)
+
+    def _horizon(self) -> int:
+        spec = self.spec
+        if spec is not None and spec.max_episode_steps:
+            return int(spec.max_episode_steps)
+        return self.cfg.horizon
+
+    # ----------------------------------------------------------------- API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        ep = self.task.sample(self.np_random)
+        self._episode = ep
+        self._target = ep.target
+        hm = ep.terrain
+        self._ref = Surface(hm.heights, hm.origin, hm.resolution)
+        self._ref_map = hm
+        self.soil.reset(hm, ep.soil)
+        self._surface = Surface(self.soil.heights, hm.origin, hm.resolution)
+        nx, ny = hm.heights.shape
+        self._hf_box = (0, nx, 0, ny)
+        self._soil_max = None
+        self.sim.reset_joints(ep.q0)
+        self.sim.apply_bucket_force(None, None)
+        self.sim.set_bucket_payload(0.0)
+        q, qd = self.sim.joint_states()
+        pose = self.poser.pose(q[:4], qd[:4])
+        s = self._sample(pose)
+        self.costs.reset(s)
+        self._pose, self._s = pose, s
+        self._q, self._qd = q[:4], qd[:4]
+        self._swept = 0.0
+        self._kbf = 0.0
+        self._was_in = False
+        self._steps = 0
+        self._horizon_steps = self._horizon()
+        self._started = True
+        self._done_reason = ""
+        self._record.clear()
+        self._record.append(pose.tip, pose.heading, 0.0, 0.0, 0.0)
+        self._record_start = (pose.swing, self.arm.lateral)
+        info = self._info(
+            costs=(0.0,) * 8,
+            rewards=zero_terms(),
+            success=False,
+            reason="",
+            soil=None,
+            contacts=(),
+        )
+        return self._observation(pose, s), info
+
+    def step(self, action):
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = _finite_action(action)
+        cfg = self.cfg
+        sim = self.sim
+        sim.set_joint_velocities(a * self._vmax)
+        sim.step(cfg.substeps)
+        q6, qd6 = sim.joint_states()
+        q, qd = q6[:4], qd6[:4]
+        pose = self.poser.pose(q, qd)
+        st = self.soil.step(
+            pose.tip_world, pose.heel_world, pose.lateral, pose.tip_velocity_world, cfg.dt
+        )
+        sim.apply_bucket_force(st.force, pose.tip_world)
+        sim.set_bucket_payload(st.held_mass)
+        self._mark_dirty(self.soil.dirty_region())
+
+        s0, s1 = self._s, self._sample(pose)
+        p0 = self._pose
+        if max(s0.depth, s1.depth) > -_SWEPT_MARGIN:
+            tips = np.array([p0.tip_world, pose.tip_world])
+            self._swept += swept_volume(
+                tips, pose.lateral[:2], self._ref_map, cfg.robot.bucket.width, cfg.swept_slices
+            ).volume
+        kbf0, self._kbf = self._kbf, self._swept / self._volume
+        self._steps += 1
+
+        in1 = self.costs.in_soil(s1)
+        self._was_in = self._was_in or in1
+        reason = ""
+        contacts: tuple[str, ...] = ()
+        if joint_at_limit(q, self.robot, cfg.task.joint_limit_margin):
+            reason = "joint_limit"
+        elif self._clearance(pose) < 0.0:
+            reason = "clearance"
+        else:
+            contacts = self._arm_contacts(pose)
+            if contacts:
+                reason = "arm_contact"
+        ok = False
+        if not reason and self._was_in and not in1 and self._heel_depth(pose) <= 0.0:
+            ok = success(
+                self.soil.held_volume, self._volume, cfg.task.min_fill, pose.heading,
+                cfg.rules, self._kbf, self._target,
+            )
+            reason = "success" if ok else "left_terrain"
+        terminated = bool(reason)
+        truncated = not terminated and self._steps >= self._horizon_steps
+        if truncated:
+            reason = "time_limit"
+        sc = self.costs.step(s1, self._crossing_surface(p0, pose), final=terminated or truncated)
+        cost = sc.total
+        rewards = reward_terms(
+            cfg.reward, kbf0, self._kbf, self._target[1], float(a @ a), cost, ok,
+            terminated and not ok,
+        )
+        reward = float(sum(rewards.values()))
+        self._pose, self._s, self._q, self._qd = pose, s1, q, qd
+        self._done_reason = reason
+        self._record.append(pose.tip, pose.heading, self._kbf, cost, self.soil.held_volume)
+        info = self._info(sc.costs, rewards, ok, reason, st, contacts)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(pose, s1), reward, terminated, truncated, info
+
+    def _crossing_surface(self, p0: Pose, p1: Pose):
+        ref = self._ref
+        (x0, y0, _), (x1, y1, _) = p0.tip_world, p1.tip_world
+        dx, dy = p1.lateral[1], -p1.lateral[0]
+
+        def at(lam: float) -> tuple[float, float]:
+            return ref.height_slope(x0 + lam * (x1 - x0), y0 + lam * (y1 - y0), dx, dy)
+
+        return at
+
+    def _observation(self, pose: Pose, s: Sample) -> np.ndarray:
+        left = max(self._horizon_steps - self._steps, 0) / self._horizon_steps
+        return self.obs_builder.build(
+            self._q,
+            self._qd,
+            pose.tip,
+            pose.heading,
+            pose.tip_velocity,
+            self._profile(pose),
+            self._kbf,
+            self._target,
+            self.soil.held_volume,
+            left,
+            self.costs.in_soil(s),
+            s.depth,
+        )
+
+    def _info(self, costs, rewards, success, reason, soil, contacts) -> dict[str, Any]:
+        info: dict[str, Any] = {"cost": float(sum(costs))}
+        for k, c in zip(COST_KEYS, costs, strict=True):
+            info[k] = float(c)
+        held = float(self.soil.held_volume)
+        info.update(
+            swept_volume=float(self._swept),
+            kbf=float(self._kbf),
+            excavated_volume=held,
+            is_success=bool(success),
+        )
+        info.update(rewards)
+        info.update(
+            terminated_reason=reason,
+            held_volume=held,
+            soil_total_volume=float(self.soil.total_volume()),
+            target_lo=float(self._target[0]),
+            target_hi=float(self._target[1]),
+            in_soil=bool(self.costs.in_soil(self._s)),
+            tip_depth=float(self._s.depth),
+            cut_volume=float(soil.cut_volume) if soil else 0.0,
+            displaced_volume=float(soil.displaced_volume) if soil else 0.0,
+            spilled_volume=float(soil.spilled_volume) if soil else 0.0,
+            pushing=bool(soil.pushing) if soil else False,
+            soil_force=float(np.linalg.norm(soil.force)) if soil else 0.0,
+            arm_contacts=",".join(contacts),
+            terrain_kind=self._episode.kind,
+            step=int(self._steps),
+        )
+        return info
+
+    # ----------------------------------------------------------------- extras
+    def render(self):
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called with render_mode=None; make the env with "
+                'render_mode="rgb_array" (or "human")'
+            )
+            return None
+        self._sync_heightfield(force=True)
+        if self.render_mode == "rgb_array":
+            w, h = self.render_size
+            return self.sim.render_rgb(w, h, self.camera)
+        return None
+
+    def episode_record(self) -> EpisodeRecord:
+        """A snapshot of this episode for :func:`excav_gym.envs.plotting.plot_episode`."""
+        if not self._started:
+            raise RuntimeError("call reset() before episode_record()")
+        swing, lat = self._record_start
+        r = np.linspace(0.2, 1.05, 341)
+        c, s = math.cos(swing), math.sin(swing)
+        x, y = c * r - s * lat, s * r + c * lat
+        arr = self._record.arrays()
+        return EpisodeRecord(
+            swing=swing,
+            lateral=lat,
+            r=r,
+            before=self._ref.heights_at(x, y),
+            after=self._surface.heights_at(x, y),
+            target=self._target,
+            outcome=self._done_reason,
+            bucket_volume=self._volume,
+            **arr,
+        )
+
+    def terrain_check(self, xy: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Soil heights (numpy) and PyBullet heightfield heights (ray tests) at world
+        points ``xy [k, 2]``, after writing the heightfield: the two must agree."""
+        self._sync_heightfield(force=True)
+        xy = np.atleast_2d(np.asarray(xy, dtype=float))
+        return self._surface.heights_at(xy[:, 0], xy[:, 1]), self.sim.terrain_heights_at(xy)
+
+    @property
+    def reference_terrain(self):
+        """The terrain of this episode before any digging (a Heightmap)."""
+        return self._ref_map
+
+    def close(self) -> None:
+        sim = getattr(self, "sim", None)
+        if sim is not None:
+            sim.close()
+        super().close()

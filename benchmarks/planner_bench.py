@@ -260,12 +260,14 @@ def main(argv: list[str] | None = None) -> int:
         "python": platform.python_version(),
         "machine": platform.platform(),
         "targets": TARGETS,
+        "loadavg_start": list(os.getloadavg()),
     }
     records: list[dict[str, Any]] = []
     started = time.time()
 
     def save(done: bool) -> dict[str, Any]:
         groups = {g: summarize([r for r in records if r["group"] == g]) for g in ("paper", "sweep")}
+        config["loadavg_now"] = list(os.getloadavg())
         data = {"config": config, "complete": done, "elapsed_s": time.time() - started,
                 "summary": groups, "results": records}
         write_json_atomic(data, out)

@@ -11,11 +11,18 @@ takes named commands (:meth:`reset_joints`, :meth:`set_joint_velocities`,
 
 Physics: fixed 240 Hz time step, deterministic pair ordering, the four active joints in
 ``VELOCITY_CONTROL`` with the URDF's effort limits, ``wrist_2``/``wrist_3`` held at the
-robot configuration's fixed values by a stiff position servo. The bucket link does not
-collide with the terrain: the soil model (``excav_gym.soil``) is the bucket-soil
-interaction, its resistance is applied here as an external force every substep. Every
-other arm link collides with the heightfield, and :meth:`arm_terrain_contacts` reports
-those contacts.
+robot configuration's fixed values by a stiff position servo. No robot link collides
+with the terrain in the physics: the soil model (``excav_gym.soil``) is the bucket-soil
+interaction, its resistance applied here as an external force every substep, and an arm
+link touching the terrain ends an episode, so :meth:`arm_terrain_contacts` finds such
+contacts with closest-point queries on demand (on the links that
+:meth:`links_near_terrain` cannot rule out) instead of in every substep. Collision pairs
+between the arm and the 16k-triangle heightfield would otherwise cost ~60 us per substep
+even without contact.
+
+Rendering uses a copy of the URDF whose visual STL meshes have their facet normals
+computed (:func:`visual_urdf`; the description's STLs carry zero normals, which the
+TinyRenderer draws black); the collision geometry is the URDF's.
 
 Heightfield: PyBullet centres a heightfield on the midpoint of the grid in ``x``/``y``
 and on the midpoint of its minimum and maximum height in ``z``, with those extremes
@@ -33,9 +40,15 @@ payload, commands) and rebuilds a ``DIRECT`` client on unpickling.
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import math
+import os
+import re
+import tempfile
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,6 +64,60 @@ TIME_STEP: float = 1.0 / 240.0
 _FIXED_JOINT_FORCE = 500.0  # N m: the wrist_2 / wrist_3 hold (stiff, well above soil loads)
 _IGNORED_LINKS = (BUCKET_LINK, TIP_FRAME, HEEL_FRAME)
 _TERRAIN_GROUP = 1 << 5  # collision group bit of the terrain (ray tests filter on it)
+
+
+def _stl_with_normals(src: Path, folder: Path) -> Path:
+    """A copy of the binary STL ``src`` with its facet normals computed from the
+    vertices (written once into ``folder``)."""
+    data = src.read_bytes()
+    digest = hashlib.sha1(data).hexdigest()[:12]
+    dst = folder / f"{src.stem}_{digest}.stl"
+    if dst.exists():
+        return dst
+    n = int(np.frombuffer(data, dtype="<u4", count=1, offset=80)[0])
+    tri = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+    if len(data) != 84 + 50 * n:
+        return src  # ASCII or odd file: leave it alone
+    facets = np.frombuffer(data, dtype=tri, count=n, offset=84).copy()
+    v = facets["v"].astype(np.float64)
+    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
+    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
+    facets["n"] = nrm
+    folder.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".stl.tmp")
+    with os.fdopen(fd, "wb") as f:
+        f.write(data[:84] + facets.tobytes())
+    os.replace(tmp, dst)
+    return dst
+
+
+@functools.lru_cache(maxsize=16)
+def visual_urdf(path: str) -> str:
+    """``path`` with each ``<visual>`` STL mesh replaced by a copy whose facet normals are
+    computed from its vertices (files written once, next to ``path``). The description's
+    STLs carry zero normals, which the TinyRenderer draws black; the collision geometry,
+    and so the physics, is unchanged."""
+    src = Path(path)
+    text = src.read_text()
+    folder = src.parent / "meshes"
+
+    def swap(block: re.Match) -> str:
+        def mesh(m: re.Match) -> str:
+            p = Path(m.group(1))
+            return f'filename="{_stl_with_normals(p, folder)}"' if p.is_file() else m.group(0)
+
+        return re.sub(r'filename="([^"]+\.stl)"', mesh, block.group(0))
+
+    out = re.sub(r"<visual>.*?</visual>", swap, text, flags=re.S)
+    if out == text:
+        return str(src)
+    dst = src.with_name(src.stem + "_visual.urdf")
+    if not dst.exists() or dst.read_text() != out:
+        fd, tmp = tempfile.mkstemp(dir=src.parent, suffix=".urdf.tmp")
+        with os.fdopen(fd, "w") as f:
+            f.write(out)
+        os.replace(tmp, dst)
+    return str(dst)
 
 
 @dataclass(frozen=True)
@@ -92,10 +159,10 @@ class Camera:
     """A look-at camera: ``target`` (m, world), ``distance`` (m), ``yaw``/``pitch`` (deg,
     PyBullet's convention), vertical field of view ``fov`` (deg)."""
 
-    target: tuple[float, float, float] = (0.62, 0.11, 0.0)
-    distance: float = 1.15
+    target: tuple[float, float, float] = (0.5, 0.11, 0.12)
+    distance: float = 1.1
     yaw: float = 0.0
-    pitch: float = -12.0
+    pitch: float = -18.0
     fov: float = 50.0
     near: float = 0.02
     far: float = 5.0
@@ -129,6 +196,13 @@ class BulletSim:
         mode = pybullet.GUI if self.gui else pybullet.DIRECT
         c = BulletClient(connection_mode=mode)
         self._client = c
+        # hot calls bound once (BulletClient.__getattr__ builds a partial on every access)
+        cid = c._client
+        self._step_fn = functools.partial(pybullet.stepSimulation, physicsClientId=cid)
+        self._force_fn = functools.partial(pybullet.applyExternalForce, physicsClientId=cid)
+        self._states_fn = functools.partial(pybullet.getJointStates, physicsClientId=cid)
+        self._motor_fn = functools.partial(pybullet.setJointMotorControlArray, physicsClientId=cid)
+        self._aabb_fn = functools.partial(pybullet.getAABB, physicsClientId=cid)
         c.resetSimulation()
         c.setTimeStep(TIME_STEP)
         c.setGravity(0.0, 0.0, -9.81)
@@ -137,7 +211,7 @@ class BulletSim:
         )
         if self.gui:
             c.configureDebugVisualizer(pybullet.COV_ENABLE_GUI, 0)
-        self.robot_id = c.loadURDF(urdf_path(self.robot.bucket), useFixedBase=True)
+        self.robot_id = c.loadURDF(visual_urdf(urdf_path(self.robot.bucket)), useFixedBase=True)
         self._link_names: dict[int, str] = {-1: "base_link"}
         self._joint_index: dict[str, int] = {}
         forces = {}
@@ -224,7 +298,8 @@ class BulletSim:
     # ----------------------------------------------------------------- robot
     def reset_joints(self, q: Any, qd: Any | None = None) -> None:
         """Teleport the joints to ``q`` (6 values, URDF order, or the 4 active ones with
-        the fixed wrists appended) with velocities ``qd`` (default zero); commands stop."""
+        the fixed wrists appended) with velocities ``qd`` (default zero); commands stop.
+        The wrist hold keeps its target, the robot configuration's fixed values."""
         q = np.asarray(q, dtype=float)
         if q.shape == (4,):
             q = self.robot.full_q(q)
@@ -236,18 +311,18 @@ class BulletSim:
         c = self.client
         for j, qi, vi in zip(self.joints, q, qd, strict=True):
             c.resetJointState(self.robot_id, j, float(qi), float(vi))
-        self._fixed_q = [float(q[4]), float(q[5])]
-        self._hold_fixed()
         self.set_joint_velocities(np.zeros(4))
         self._force = None
 
     def set_joint_velocities(self, qd: Any) -> None:
         """Velocity targets (rad/s) of the four active joints, held until changed."""
         qd = np.asarray(qd, dtype=float)
+        if self._client is None:
+            raise RuntimeError("the PyBullet client is closed")
         self._command = qd.copy()
-        self.client.setJointMotorControlArray(
+        self._motor_fn(
             self.robot_id,
-            list(self.active),
+            self.active,
             pybullet.VELOCITY_CONTROL,
             targetVelocities=qd.tolist(),
             forces=self.active_forces,
@@ -279,23 +354,26 @@ class BulletSim:
 
     def step(self, substeps: int = 1) -> None:
         """Advance ``substeps`` physics steps of :data:`TIME_STEP`."""
-        c = self.client
+        if self._client is None:
+            raise RuntimeError("the PyBullet client is closed")
+        step = self._step_fn
         if self._force is None:
             for _ in range(substeps):
-                c.stepSimulation()
+                step()
             return
         f, p = self._force
+        apply = self._force_fn
         rid, link, frame = self.robot_id, self.bucket_link, pybullet.WORLD_FRAME
         for _ in range(substeps):
-            c.applyExternalForce(rid, link, f, p, frame)
-            c.stepSimulation()
+            apply(rid, link, f, p, frame)
+            step()
 
     def joint_states(self) -> tuple[np.ndarray, np.ndarray]:
         """Positions (rad) and velocities (rad/s) of the six joints, ``([6], [6])``."""
-        states = self.client.getJointStates(self.robot_id, self.joints)
-        q = np.array([s[0] for s in states])
-        qd = np.array([s[1] for s in states])
-        return q, qd
+        if self._client is None:
+            raise RuntimeError("the PyBullet client is closed")
+        states = self._states_fn(self.robot_id, self.joints)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     def link_position(self, name: str) -> np.ndarray:
         """World position (m) of the link ``name`` (e.g. ``bucket_tip``), from PyBullet."""
@@ -304,12 +382,33 @@ class BulletSim:
             raise ValueError(f"unknown link {name!r}; links: {sorted(self._link_names.values())}")
         return np.array(self.client.getLinkState(self.robot_id, idx, computeForwardKinematics=1)[4])
 
-    def links_below(self, top: float | None = None) -> tuple[int, ...]:
-        """Indices of the arm links (bucket excluded) whose bounding box reaches below
-        ``top`` (m; default: the highest heightfield node): the only ones that can touch."""
-        top = self._terrain_max if top is None else float(top)
-        c, rid = self.client, self.robot_id
-        return tuple(k for k in self._contact_links if c.getAABB(rid, k)[0][2] <= top)
+    def links_near_terrain(
+        self, heights: Any | None = None, margin: float = 0.0
+    ) -> tuple[int, ...]:
+        """Indices of the arm links (bucket excluded) whose bounding box reaches below the
+        highest terrain node under it plus ``margin`` (m): the only ones that can touch.
+
+        ``heights [nx, ny]`` (default: the heightfield's) is the terrain to test against,
+        e.g. soil heights not yet written into the heightfield.
+        """
+        if self._client is None:
+            raise RuntimeError("the PyBullet client is closed")
+        h = self._terrain if heights is None else heights
+        g = self.grid
+        x0, y0 = g.origin
+        inv = 1.0 / g.resolution
+        nx, ny = g.shape
+        aabb, rid = self._aabb_fn, self.robot_id
+        near = []
+        for k in self._contact_links:
+            (ax, ay, az), (bx, by, _) = aabb(rid, k)
+            i0 = max(math.floor((ax - x0) * inv), 0)
+            i1 = min(math.ceil((bx - x0) * inv) + 1, nx)
+            j0 = max(math.floor((ay - y0) * inv), 0)
+            j1 = min(math.ceil((by - y0) * inv) + 1, ny)
+            if i0 < i1 and j0 < j1 and az <= float(h[i0:i1, j0:j1].max()) + margin:
+                near.append(k)
+        return tuple(near)
 
     def arm_terrain_contacts(
         self, margin: float = 0.0, links: tuple[int, ...] | None = None
@@ -317,11 +416,11 @@ class BulletSim:
         """Names (sorted) of the arm links other than the bucket and its frames that touch
         the heightfield (closer than ``margin`` m), by PyBullet closest-point queries.
 
-        ``links`` restricts the query (default: :meth:`links_below` the terrain top).
+        ``links`` restricts the query (default: :meth:`links_near_terrain`).
         """
         c, rid, tid = self.client, self.robot_id, self.terrain_id
         if links is None:
-            links = self.links_below(self._terrain_max + margin)
+            links = self.links_near_terrain(margin=margin)
         names = [
             self._link_names[k] for k in links if c.getClosestPoints(rid, tid, margin, linkIndexA=k)
         ]
@@ -339,7 +438,6 @@ class BulletSim:
         lo, hi = self.grid.height_range
         h = np.clip(h, lo, hi)
         self._terrain = h.copy()
-        self._terrain_max = float(h.max())
         self.client.createCollisionShape(
             heightfieldData=h.T.ravel().tolist(),
             replaceHeightfieldIndex=self.terrain_shape,
@@ -412,8 +510,12 @@ class BulletSim:
         if not self.closed:
             q, qd = self.joint_states()
             state.update(
-                q=q, qd=qd, terrain=self._terrain, command=self._command,
-                force=self._force, payload=self._payload,
+                q=q,
+                qd=qd,
+                terrain=self._terrain,
+                command=self._command,
+                force=self._force,
+                payload=self._payload,
             )
         return state
 

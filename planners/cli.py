@@ -51,6 +51,10 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--starts", type=int, default=None, help="maximum multi-starts")
     plan.add_argument("--out", required=True, help="PLAN.json to write")
     plan.add_argument("--plot", default=None, help="draw the plan into this PNG")
+    from planners.compare import add_arguments as add_compare_arguments
+
+    compare = sub.add_parser("compare", help="reproduce the paper's Table I or II")
+    add_compare_arguments(compare)
     return p
 
 
@@ -83,7 +87,11 @@ def run_plan(args: argparse.Namespace) -> int:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        if args.command == "compare":
+            from planners.compare import run_from_args
+
+            return run_from_args(args)
         return run_plan(args)
-    except ValueError as err:
+    except (ValueError, OSError) as err:  # bad request or unwritable --out/--plot
         sys.stderr.write(f"error: {err}\n")
         return EXIT_BAD_REQUEST

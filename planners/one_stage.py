@@ -246,9 +246,21 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
     checker = check_setting(setting, req)
     # feasibility first (a few iterations), then the objective from that feasible point
     xf, it0, _, _ = optimise(req, setting, layout, x0, req.per_segment, objective="none", **kw)
-    x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, **kw)
+    if (req.objective if kw.get("objective") is None else kw["objective"]) == "time" and (
+        req.finish_time is None and not kw.get("fixed_dt")
+    ):
+        xf = rescale_time(setting, layout, xf, req)
+    # plain SLSQP is fast when it converges; if it leaves the feasible set, redo the
+    # objective phase inside the trust region from the same feasible point
+    x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, trust=False, **kw)
     it += it0
     chk = _check_x(checker, req, layout, x)
+    if not (ok and chk.ok):
+        x2, it2, ok2, msg2 = optimise(req, setting, layout, xf, req.per_segment, **kw)
+        it += it2
+        chk2 = _check_x(checker, req, layout, x2)
+        if chk2.ok or not chk.ok:
+            x, ok, msg, chk = x2, ok2, msg2, chk2
     if not chk.ok and ok:
         # the optimizer's samples passed but the dense check did not: refine the sampling
         x2, it2, ok2, msg = optimise(req, setting, layout, x, 2 * req.per_segment, **kw)
@@ -258,6 +270,22 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
             x, ok, chk = x2, ok2, chk2
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
     return Attempt(x, f, it, ok, chk, msg)
+
+
+def rescale_time(setting: Setting, layout: Layout, x: np.ndarray, req: PlanRequest) -> np.ndarray:
+    """Scale every interval by the same factor so the fastest sample just meets its limit.
+
+    Scaling time leaves the path (and so every rule, K_bf and clearance) unchanged;
+    velocities scale by 1/s and accelerations by 1/s^2. A warm start for minimum time.
+    """
+    prob = Problem(layout, setting, req.per_segment)
+    ev = prob.evaluate(x)
+    v = np.abs(ev.w.vel @ ev.Q).max() / (setting.vmax * setting.limit_margin)
+    a = np.abs(ev.w.acc @ ev.Q).max() / (setting.amax * setting.limit_margin)
+    scale = max(v, np.sqrt(a), 1e-6) * 1.02
+    q, dt = layout.split(x)
+    lo, hi = req.dt_bounds
+    return layout.join(q, np.clip(dt * scale, lo, hi))
 
 
 def _check_x(setting: Setting, req: PlanRequest, layout: Layout, x: np.ndarray) -> DenseCheck:

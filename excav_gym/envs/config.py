@@ -157,7 +157,7 @@ class EnvConfig:
     grid_y: tuple[float, float] = (-0.4, 0.4)
     grid_resolution: float = 0.01
     height_range: tuple[float, float] = (-0.4, 0.3)
-    sync_tol: float = 0.002
+    sync_tol: float = 0.005
     min_speed: float = 1e-3
     swept_slices: int = 5
     solver_iterations: int = 20

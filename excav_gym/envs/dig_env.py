@@ -39,7 +39,7 @@ from excav_gym.envs.pose import Pose, Poser
 from excav_gym.envs.record import EpisodeRecord, RecordBuffer
 from excav_gym.envs.rewards import INFO_KEYS as REWARD_KEYS
 from excav_gym.envs.rewards import reward_terms, zero_terms
-from excav_gym.envs.surface import Surface
+from excav_gym.envs.surface import HeightQuery, Surface
 from excav_gym.envs.task import DigTask, Grid, joint_at_limit, success
 from excav_gym.kinematics import load_arm
 from excav_gym.soil import SoilModel, SoilParams
@@ -74,21 +74,22 @@ INFO_KEYS: tuple[str, ...] = (
 """The keys of every ``info`` (reset and step), always all of them."""
 
 _SWEPT_MARGIN = 0.02  # m: the swept volume is summed when a tip is below surface + this
-_CONTACT_CHECK = 0.1  # m: PyBullet contact queries only when an arm point is this close
+_CONTACT_CHECK = 0.05  # m: PyBullet contact queries only when an arm point is this close
 
 
 def _finite_action(action: Any) -> np.ndarray:
+    """The action as float64, checked finite and clipped into ``[-1, 1]``."""
     a = np.asarray(action, dtype=np.float64).reshape(-1)
     if a.shape != (4,):
         raise ValueError(
             f"action has shape {np.shape(action)}: 4 normalised joint velocities in [-1, 1] "
             "are required"
         )
-    if not np.all(np.isfinite(a)):
+    if not math.isfinite(a[0] + a[1] + a[2] + a[3]):
         raise ValueError(
             f"action contains NaN or inf: {a.tolist()}; expected finite values in [-1, 1]"
         )
-    return np.clip(a, -1.0, 1.0)
+    return np.minimum(np.maximum(a, -1.0), 1.0)
 
 
 class UR5DigEnv(gym.Env):
@@ -97,10 +98,11 @@ class UR5DigEnv(gym.Env):
     Keyword arguments: ``terrain`` (None/"mixed", "flat", "slope", "random", a spec
     ``flat:Z`` / ``slope:Z:DEG`` / ``random:SEED``, a ``.npz`` path or a Heightmap),
     ``target`` (fixed ``(lo, hi)`` band; default random), ``start_x`` (fixed start, m),
-    ``reward_mode`` ("dense" or "sparse"), ``reward_weights`` (a RewardWeights or a
-    dict; overrides the mode's defaults), ``cost_as_penalty`` (lambda: adds
-    ``-lambda * cost`` to the reward), ``config`` (an EnvConfig or a dict of its
-    fields), ``render_width``/``render_height`` (pixels) and ``camera`` (a Camera).
+    ``reward_mode`` ("dense" or "sparse": the default weights), ``reward_weights`` (a
+    RewardWeights or a dict; overrides the mode's defaults, as does a non-default
+    ``config.reward``), ``cost_as_penalty`` (lambda: adds ``-lambda * cost`` to the
+    reward), ``config`` (an EnvConfig or a dict of its fields),
+    ``render_width``/``render_height`` (pixels) and ``camera`` (a Camera).
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -126,15 +128,18 @@ class UR5DigEnv(gym.Env):
                 + ", ".join(map(repr, self.metadata["render_modes"]))
             )
         cfg = config if isinstance(config, EnvConfig) else from_dict(EnvConfig, config)
-        if reward_weights is None:
-            weights = RewardWeights.for_mode(reward_mode, cost=float(cost_as_penalty))
-        else:
-            if isinstance(reward_weights, dict):
-                reward_weights = from_dict(RewardWeights, reward_weights)
-            RewardWeights.for_mode(reward_mode)  # validates the mode
+        # weights: reward_weights, else a non-default config.reward, else the mode's
+        mode_weights = RewardWeights.for_mode(reward_mode)  # also validates the mode
+        if isinstance(reward_weights, dict):
+            reward_weights = from_dict(RewardWeights, reward_weights)
+        if reward_weights is not None:
             weights = reward_weights
-            if cost_as_penalty:
-                weights = replace(weights, cost=float(cost_as_penalty))
+        elif cfg.reward != RewardWeights():
+            weights = cfg.reward
+        else:
+            weights = mode_weights
+        if cost_as_penalty:
+            weights = replace(weights, cost=float(cost_as_penalty))  # validates lambda >= 0
         self.cfg = cfg = replace(cfg, reward=weights)
         self.reward_mode = reward_mode
         self.render_mode = render_mode
@@ -147,7 +152,12 @@ class UR5DigEnv(gym.Env):
         self.grid = Grid(cfg.grid_x, cfg.grid_y, cfg.grid_resolution)
         template = self.grid.template()
         self.task = DigTask(
-            cfg.task, cfg.robot, self.arm, self.grid, terrain=terrain, target=target,
+            cfg.task,
+            cfg.robot,
+            self.arm,
+            self.grid,
+            terrain=terrain,
+            target=target,
             start_x=start_x,
         )
         self.sim = BulletSim(
@@ -192,18 +202,23 @@ class UR5DigEnv(gym.Env):
     def _clearance(self, pose: Pose) -> float:
         """Smallest height (m) of an arm point's body above the current soil surface."""
         h = self._surface.height
-        return min(
-            z - rad - h(x, y) for (x, y, z), rad in zip(pose.points_world, self.poser.radii, strict=True)
-        )
+        low = math.inf
+        for (x, y, z), rad in zip(pose.points_world, self.poser.radii, strict=True):
+            c = z - rad - h(x, y)
+            if c < low:
+                low = c
+        return low
 
     def _mark_dirty(self, box: tuple[int, int, int, int] | None) -> None:
         if box is None:
             return
+        self._soil_total = None
         b = self._hf_box
-        self._hf_box = box if b is None else (
-            min(b[0], box[0]), max(b[1], box[1]), min(b[2], box[2]), max(b[3], box[3])
+        self._hf_box = (
+            box
+            if b is None
+            else (min(b[0], box[0]), max(b[1], box[1]), min(b[2], box[2]), max(b[3], box[3]))
         )
-        self._soil_max = None
 
     def _sync_heightfield(self, force: bool = False) -> None:
         """Rewrite the PyBullet heightfield from the soil heights when they changed by
@@ -225,15 +240,17 @@ class UR5DigEnv(gym.Env):
         elif diff == 0.0:
             self._hf_box = None
 
-    def _soil_top(self) -> float:
-        if self._soil_max is None:
-            self._soil_max = float(self.soil.heights.max())
-        return self._soil_max
+    def _total_volume(self) -> float:
+        """Terrain + held soil volume (m^3), recomputed only after the soil changed."""
+        held = self.soil.held_volume
+        if self._soil_total is None or self._soil_total[0] != held:
+            self._soil_total = (held, float(self.soil.total_volume()))
+        return self._soil_total[1]
 
-    def _arm_contacts(self, pose: Pose) -> tuple[str, ...]:
-        if self._clearance(pose) > _CONTACT_CHECK:
+    def _arm_contacts(self, clearance: float) -> tuple[str, ...]:
+        if clearance > _CONTACT_CHECK:
             return ()
-        near = self.sim.links_below(self._soil_top())
+        near = self.sim.links_near_terrain(self.soil.heights)
         if not near:
             return ()
         self._sync_heightfield()
@@ -247,18 +264,28 @@ class UR5DigEnv(gym.Env):
 
     # ----------------------------------------------------------------- API
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start an episode. ``options`` may hold ``"q0"``: the four active joints to
+        start from instead of the drawn start (the terrain, soil and target are still
+        drawn); it must keep every arm point above the terrain."""
         super().reset(seed=seed)
+        options = dict(options or {})
+        q0 = options.pop("q0", None)
+        if options:
+            raise ValueError(f"unknown reset options {sorted(options)}; allowed: 'q0'")
         ep = self.task.sample(self.np_random)
+        if q0 is not None:
+            ep = self.task.with_start(ep, q0)
         self._episode = ep
         self._target = ep.target
         hm = ep.terrain
         self._ref = Surface(hm.heights, hm.origin, hm.resolution)
+        self._ref_query = HeightQuery(self._ref)  # Heightmap.height, fast, for swept_volume
         self._ref_map = hm
         self.soil.reset(hm, ep.soil)
         self._surface = Surface(self.soil.heights, hm.origin, hm.resolution)
         nx, ny = hm.heights.shape
         self._hf_box = (0, nx, 0, ny)
-        self._soil_max = None
+        self._soil_total = None
         self.sim.reset_joints(ep.q0)
         self.sim.apply_bucket_force(None, None)
         self.sim.set_bucket_payload(0.0)
@@ -305,13 +332,17 @@ class UR5DigEnv(gym.Env):
         sim.apply_bucket_force(st.force, pose.tip_world)
         sim.set_bucket_payload(st.held_mass)
         self._mark_dirty(self.soil.dirty_region())
+        if self._surface.heights is not self.soil.heights:  # the model swapped its array
+            self._surface = Surface(
+                self.soil.heights, self._ref_map.origin, self._ref_map.resolution
+            )
 
         s0, s1 = self._s, self._sample(pose)
         p0 = self._pose
         if max(s0.depth, s1.depth) > -_SWEPT_MARGIN:
             tips = np.array([p0.tip_world, pose.tip_world])
             self._swept += swept_volume(
-                tips, pose.lateral[:2], self._ref_map, cfg.robot.bucket.width, cfg.swept_slices
+                tips, pose.lateral[:2], self._ref_query, cfg.robot.bucket.width, cfg.swept_slices
             ).volume
         kbf0, self._kbf = self._kbf, self._swept / self._volume
         self._steps += 1
@@ -320,19 +351,25 @@ class UR5DigEnv(gym.Env):
         self._was_in = self._was_in or in1
         reason = ""
         contacts: tuple[str, ...] = ()
+        clearance = self._clearance(pose)
         if joint_at_limit(q, self.robot, cfg.task.joint_limit_margin):
             reason = "joint_limit"
-        elif self._clearance(pose) < 0.0:
+        elif clearance < 0.0:
             reason = "clearance"
         else:
-            contacts = self._arm_contacts(pose)
+            contacts = self._arm_contacts(clearance)
             if contacts:
                 reason = "arm_contact"
         ok = False
         if not reason and self._was_in and not in1 and self._heel_depth(pose) <= 0.0:
             ok = success(
-                self.soil.held_volume, self._volume, cfg.task.min_fill, pose.heading,
-                cfg.rules, self._kbf, self._target,
+                self.soil.held_volume,
+                self._volume,
+                cfg.task.min_fill,
+                pose.heading,
+                cfg.rules,
+                self._kbf,
+                self._target,
             )
             reason = "success" if ok else "left_terrain"
         terminated = bool(reason)
@@ -342,7 +379,13 @@ class UR5DigEnv(gym.Env):
         sc = self.costs.step(s1, self._crossing_surface(p0, pose), final=terminated or truncated)
         cost = sc.total
         rewards = reward_terms(
-            cfg.reward, kbf0, self._kbf, self._target[1], float(a @ a), cost, ok,
+            cfg.reward,
+            kbf0,
+            self._kbf,
+            self._target[1],
+            float(a @ a),
+            cost,
+            ok,
             terminated and not ok,
         )
         reward = float(sum(rewards.values()))
@@ -382,34 +425,40 @@ class UR5DigEnv(gym.Env):
         )
 
     def _info(self, costs, rewards, success, reason, soil, contacts) -> dict[str, Any]:
-        info: dict[str, Any] = {"cost": float(sum(costs))}
-        for k, c in zip(COST_KEYS, costs, strict=True):
-            info[k] = float(c)
+        c1, c2, c3, c4, c5, c6, c7, c8 = costs
         held = float(self.soil.held_volume)
-        info.update(
-            swept_volume=float(self._swept),
-            kbf=float(self._kbf),
-            excavated_volume=held,
-            is_success=bool(success),
-        )
-        info.update(rewards)
-        info.update(
-            terminated_reason=reason,
-            held_volume=held,
-            soil_total_volume=float(self.soil.total_volume()),
-            target_lo=float(self._target[0]),
-            target_hi=float(self._target[1]),
-            in_soil=bool(self.costs.in_soil(self._s)),
-            tip_depth=float(self._s.depth),
-            cut_volume=float(soil.cut_volume) if soil else 0.0,
-            displaced_volume=float(soil.displaced_volume) if soil else 0.0,
-            spilled_volume=float(soil.spilled_volume) if soil else 0.0,
-            pushing=bool(soil.pushing) if soil else False,
-            soil_force=float(np.linalg.norm(soil.force)) if soil else 0.0,
-            arm_contacts=",".join(contacts),
-            terrain_kind=self._episode.kind,
-            step=int(self._steps),
-        )
+        s = self._s
+        info: dict[str, Any] = {
+            "cost": float(c1 + c2 + c3 + c4 + c5 + c6 + c7 + c8),
+            "cost_rule1": float(c1),
+            "cost_rule2": float(c2),
+            "cost_rule3": float(c3),
+            "cost_rule4": float(c4),
+            "cost_rule5": float(c5),
+            "cost_rule6": float(c6),
+            "cost_rule7": float(c7),
+            "cost_rule8": float(c8),
+            "swept_volume": float(self._swept),
+            "kbf": float(self._kbf),
+            "excavated_volume": held,
+            "is_success": bool(success),
+            **rewards,
+            "terminated_reason": reason,
+            "held_volume": held,
+            "soil_total_volume": self._total_volume(),
+            "target_lo": float(self._target[0]),
+            "target_hi": float(self._target[1]),
+            "in_soil": s.depth > self.costs.eps,
+            "tip_depth": float(s.depth),
+            "cut_volume": float(soil.cut_volume) if soil else 0.0,
+            "displaced_volume": float(soil.displaced_volume) if soil else 0.0,
+            "spilled_volume": float(soil.spilled_volume) if soil else 0.0,
+            "pushing": bool(soil.pushing) if soil else False,
+            "soil_force": math.sqrt(float(soil.force @ soil.force)) if soil else 0.0,
+            "arm_contacts": ",".join(contacts),
+            "terrain_kind": self._episode.kind,
+            "step": int(self._steps),
+        }
         return info
 
     # ----------------------------------------------------------------- extras

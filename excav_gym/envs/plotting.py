@@ -24,14 +24,18 @@ def plot_episode(record: EpisodeRecord, path: str | Path, arrows: int = 12) -> P
     fig, (ax, ax2) = plt.subplots(
         2, 1, figsize=(8, 6.5), gridspec_kw={"height_ratios": [3, 1.2]}, constrained_layout=True
     )
-    ax.fill_between(record.r, record.before, record.before.min() - 0.05, color="0.85", label="terrain before")
+    ax.fill_between(
+        record.r, record.before, record.before.min() - 0.05, color="0.85", label="terrain before"
+    )
     ax.plot(record.r, record.before, color="0.4", lw=1.2)
     ax.plot(record.r, record.after, color="saddlebrown", lw=1.6, label="terrain after")
     tips = record.tips
     if len(tips):
         t = np.arange(len(tips))
         ax.plot(tips[:, 0], tips[:, 1], color="0.2", lw=0.8, alpha=0.6)
-        sc = ax.scatter(tips[:, 0], tips[:, 1], c=t, cmap="viridis", s=9, zorder=3, label="bucket tip")
+        sc = ax.scatter(
+            tips[:, 0], tips[:, 1], c=t, cmap="viridis", s=9, zorder=3, label="bucket tip"
+        )
         fig.colorbar(sc, ax=ax, label="step")
         k = np.unique(np.linspace(0, len(tips) - 1, min(arrows, len(tips))).astype(int))
         L = 0.03
@@ -40,7 +44,11 @@ def plot_episode(record: EpisodeRecord, path: str | Path, arrows: int = 12) -> P
             tips[k, 1] - L * record.headings[k, 1],
             L * record.headings[k, 0],
             L * record.headings[k, 1],
-            angles="xy", scale_units="xy", scale=1.0, width=0.004, color="tab:red",
+            angles="xy",
+            scale_units="xy",
+            scale=1.0,
+            width=0.004,
+            color="tab:red",
             label="heading (heel to tip)",
         )
     ax.set_aspect("equal", adjustable="datalim")

@@ -38,8 +38,7 @@ def reward_terms(
     """The reward terms of one step, keyed ``reward_<name>``; the reward is their sum."""
     return {
         "reward_progress": w.progress * (min(kbf_after, hi) - min(kbf_before, hi)),
-        "reward_overfill": -w.overfill
-        * (max(kbf_after - hi, 0.0) - max(kbf_before - hi, 0.0)),
+        "reward_overfill": -w.overfill * (max(kbf_after - hi, 0.0) - max(kbf_before - hi, 0.0)),
         "reward_success": w.success if success else 0.0,
         "reward_failure": -w.failure if failure else 0.0,
         "reward_time": -w.time,

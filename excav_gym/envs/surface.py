@@ -13,6 +13,15 @@ from __future__ import annotations
 import numpy as np
 
 
+class HeightQuery:
+    """The ``height(x, y)`` query of a :class:`Surface` for arrays, under the name the
+    domain functions call on a terrain (``swept_volume`` reads only ``height`` when no
+    gradient is requested)."""
+
+    def __init__(self, surface: Surface) -> None:
+        self.height = surface.grid_height
+
+
 class Surface:
     """Bilinear surface over ``heights [nx, ny]`` (m) with node ``[0, 0]`` at ``origin``."""
 
@@ -22,6 +31,18 @@ class Surface:
         self.res = float(resolution)
         self.inv = 1.0 / self.res
         self.nx, self.ny = heights.shape
+        if not heights.flags.c_contiguous:
+            raise ValueError("Surface needs a C-contiguous heights array (it reads it live)")
+        self._flat = heights.reshape(-1)  # a view that follows in-place changes
+
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        del state["_flat"]  # a view: pickling would turn it into an independent copy
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._flat = self.heights.reshape(-1)
 
     def _cell(self, x: float, y: float) -> tuple[int, int, float, float]:
         u = (x - self.x0) * self.inv
@@ -58,15 +79,25 @@ class Surface:
         gy = ((1.0 - s) * (b - a) + s * (d - c)) * self.inv if in_y else 0.0
         return z, gx * dx + gy * dy
 
+    def grid_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Heights (m) at world points ``x, y`` (arrays of one shape, any dimension): the
+        ``Heightmap.height`` query for arrays, e.g. as the terrain of ``swept_volume``."""
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        return self.heights_at(x.reshape(-1), y.reshape(-1)).reshape(x.shape)
+
     def heights_at(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Heights (m) at world points ``x, y`` (1-D arrays of equal length)."""
-        u = np.clip((x - self.x0) * self.inv, 0.0, self.nx - 1.0)
-        v = np.clip((y - self.y0) * self.inv, 0.0, self.ny - 1.0)
+        u = np.minimum(np.maximum((x - self.x0) * self.inv, 0.0), self.nx - 1.0)
+        v = np.minimum(np.maximum((y - self.y0) * self.inv, 0.0), self.ny - 1.0)
         i = np.minimum(u.astype(np.intp), self.nx - 2)
         j = np.minimum(v.astype(np.intp), self.ny - 2)
         s = u - i
         t = v - j
-        h = self.heights
-        low = h[i, j] + t * (h[i, j + 1] - h[i, j])
-        high = h[i + 1, j] + t * (h[i + 1, j + 1] - h[i + 1, j])
-        return low + s * (high - low)
+        flat = self._flat
+        k = i * self.ny + j
+        a = flat.take(k)
+        b = flat.take(k + 1)
+        c = flat.take(k + self.ny)
+        d = flat.take(k + self.ny + 1)
+        low = a + t * (b - a)
+        return low + s * (c + t * (d - c) - low)

@@ -5,24 +5,27 @@ the terrain (flat, slope or smooth random, weighted; or one fixed terrain), the 
 parameters (:class:`~excav_gym.soil.SoilRandomization`), the target ``K_bf`` band and a
 start configuration that holds the bucket tip 2-6 cm above the surface at ``x`` in
 ``[0.55, 0.85]`` m with the heading about -135 deg (elbow up, by closed-form IK).
-:func:`judge` decides termination: failure (a joint at its limit, an arm link touching
-the terrain, a clearance point below the surface) or the bucket leaving the terrain after
-having been in it, successfully (holding more than ``min_fill`` of the bucket volume,
-heading up within rule 7's cone, ``K_bf`` in the band) or not.
+:func:`joint_at_limit` and :func:`success` are the termination tests the environment
+applies (with its arm-contact and clearance checks): failure (a joint at its limit, an
+arm link touching the terrain, a clearance point below the surface) or the bucket leaving
+the terrain after having been in it, successfully (holding more than ``min_fill`` of the
+bucket volume, heading up within rule 7's cone, ``K_bf`` in the band) or not.
 """
 
 from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from excav_gym.config import RobotConfig, RuleConfig
 from excav_gym.envs.config import TERRAIN_KINDS, TaskConfig
+from excav_gym.envs.pose import Poser
+from excav_gym.envs.surface import Surface
 from excav_gym.planar_arm import PlanarArm
-from excav_gym.rules import RULES
+from excav_gym.rules import RULES, DigSamples
 from excav_gym.soil import SoilParams
 from excav_gym.terrain import Heightmap, flat, parse_spec, slope, smooth_random
 
@@ -55,8 +58,10 @@ class Grid:
     def resample(self, hm: Heightmap) -> Heightmap:
         """``hm`` on this grid (bilinear; unchanged when the grids agree)."""
         t = self.template()
-        if hm.heights.shape == t.heights.shape and hm.origin == t.origin and math.isclose(
-            hm.resolution, t.resolution
+        if (
+            hm.heights.shape == t.heights.shape
+            and hm.origin == t.origin
+            and math.isclose(hm.resolution, t.resolution)
         ):
             return hm
         gx, gy = np.meshgrid(t.xs, t.ys, indexing="ij")
@@ -119,6 +124,7 @@ class DigTask:
         if start_x is not None and not (0.3 <= float(start_x) <= 1.0):
             raise ValueError(f"start_x={start_x!r} is invalid: allowed [0.3, 1.0] m")
         self.start_x = None if start_x is None else float(start_x)
+        self._poser = Poser(arm)
         w = np.asarray(cfg.terrain_weights, dtype=float)
         self._p = w / w.sum()
 
@@ -131,7 +137,9 @@ class DigTask:
         if kind == "flat":
             return kind, flat(float(rng.uniform(*c.flat_z)), **g)
         if kind == "slope":
-            return kind, slope(float(rng.uniform(*c.slope_z)), float(rng.uniform(*c.slope_deg)), **g)
+            return kind, slope(
+                float(rng.uniform(*c.slope_z)), float(rng.uniform(*c.slope_deg)), **g
+            )
         return kind, smooth_random(
             int(rng.integers(2**31 - 1)),
             float(rng.uniform(*c.random_z)),
@@ -144,16 +152,16 @@ class DigTask:
     # ----------------------------------------------------------------- start
     def start_ok(self, q: np.ndarray, hm: Heightmap) -> bool:
         """Joints inside the limits (with margin) and every arm point above the terrain."""
-        lo = np.asarray(self.robot.position_lower) + 0.05
-        hi = np.asarray(self.robot.position_upper) - 0.05
-        if np.any(q < lo) or np.any(q > hi):
+        lo, hi = self.robot.position_lower, self.robot.position_upper
+        if any(not lo[i] + 0.05 <= q[i] <= hi[i] - 0.05 for i in range(4)):
             return False
-        heel = self.arm.heel_world(q)
-        if heel[2] <= float(hm.height(heel[0], heel[1])):
+        pose = self._poser.pose(q, (0.0, 0.0, 0.0, 0.0))
+        surface = Surface(hm.heights, hm.origin, hm.resolution)
+        x, y, z = pose.heel_world
+        if z <= surface.height(x, y):
             return False
-        for p in self.arm.points:
-            w = self.arm.point_world(q, p)
-            if w[2] - p.radius <= float(hm.height(w[0], w[1])):
+        for (x, y, z), rad in zip(pose.points_world, self._poser.radii, strict=True):
+            if z - rad <= surface.height(x, y):
                 return False
         return True
 
@@ -186,6 +194,20 @@ class DigTask:
             "TaskConfig.start_x / start_clearance / start_heading_deg"
         )
 
+    def with_start(self, ep: Episode, q0) -> Episode:
+        """``ep`` starting from the active joints ``q0`` instead (validated)."""
+        q = np.asarray(q0, dtype=float).reshape(-1)
+        if q.shape != (4,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q0={q0!r} is invalid: 4 finite active-joint angles (rad)")
+        if not self.start_ok(q, ep.terrain):
+            raise ValueError(
+                f"q0={q.tolist()} is invalid: a joint is within 0.05 rad of its limit or an "
+                "arm point is not above the terrain"
+            )
+        pose = self._poser.pose(q, (0.0, 0.0, 0.0, 0.0))
+        start = (pose.tip[0], pose.tip[1], pose.heading_angle, pose.swing)
+        return replace(ep, q0=q, start=start)
+
 
 # --------------------------------------------------------------------- outcome
 def joint_at_limit(q: np.ndarray, robot: RobotConfig, margin: float) -> bool:
@@ -195,8 +217,6 @@ def joint_at_limit(q: np.ndarray, robot: RobotConfig, margin: float) -> bool:
 
 def heading_up(h: tuple[float, float], rules: RuleConfig) -> bool:
     """Rule 7 holds for the heading ``h`` (inside the exit cone about up)."""
-    from excav_gym.rules import DigSamples
-
     s = DigSamples(
         p=np.zeros((2, 2)),
         t=np.zeros((2, 2)),
@@ -209,8 +229,4 @@ def heading_up(h: tuple[float, float], rules: RuleConfig) -> bool:
 
 def success(held: float, volume: float, min_fill: float, h, rules, kbf: float, target) -> bool:
     """The success test on leaving the terrain."""
-    return (
-        held > min_fill * volume
-        and heading_up(h, rules)
-        and target[0] <= kbf <= target[1]
-    )
+    return held > min_fill * volume and heading_up(h, rules) and target[0] <= kbf <= target[1]

@@ -78,16 +78,26 @@ class ThreePhaseParams:
 class ThreePhaseGrid:
     """The search grid. ``l_d`` is not listed: ``n_drag`` drag lengths are spread over
     the fill-factor-feasible interval (``kbf_inset`` of the range kept clear at both
-    ends) for every ``(l_p, alpha_p, r)``. Angles in degrees, lengths in m."""
+    ends) for every ``(l_p, alpha_p, r)``. Angles in degrees, lengths in m.
 
-    l_p: tuple[float, ...] = (0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.15)
-    alpha_p_deg: tuple[float, ...] = (17.0, 20.0, 25.0, 30.0, 40.0, 50.0, 60.0)
-    r: tuple[float, ...] = (0.03, 0.05, 0.075, 0.1, 0.14, 0.2)
+    The default bounds are the classical, bucket-sized scheme (the bucket's plate is
+    0.07 m): penetration up to 0.1 m, curl radius up to 0.1 m. The optimum sits on
+    those bounds (long shallow penetration, wide curl), so the result depends on them:
+    :data:`WIDE_GRID` lifts them until the optimum is inside the grid, where the drag
+    vanishes and the "three-phase" path degenerates to a penetrate-and-scoop.
+    ``exit_heading``: ``"least"`` rotates the bucket only as far as rule 7 needs
+    (favours the baseline), ``"follow"`` ends ``exit_lead_deg`` counter-clockwise of
+    the exit translation (the bucket curls with the tip).
+    """
+
+    l_p: tuple[float, ...] = (0.02, 0.035, 0.05, 0.065, 0.08, 0.1)
+    alpha_p_deg: tuple[float, ...] = (20.0, 25.0, 30.0, 40.0, 50.0, 60.0)
+    r: tuple[float, ...] = (0.02, 0.035, 0.05, 0.07, 0.1)
     n_drag: int = 4
     kbf_inset: float = 0.12
     drag: str = "horizontal"
     heading_lead_deg: float = 5.0
-    exit_heading: str = "follow"
+    exit_heading: str = "least"
     exit_lead_deg: float = 10.0
     exit_margin_deg: float = 3.0
     samples: tuple[int, int, int] = (90, 120, 200)
@@ -118,6 +128,16 @@ SMALL_GRID = ThreePhaseGrid(
     l_p=(0.035, 0.05, 0.065), alpha_p_deg=(40.0, 55.0), r=(0.035, 0.05), n_drag=2,
 )
 """A quick grid for tests and smoke runs."""
+
+WIDE_GRID = ThreePhaseGrid(
+    l_p=(0.04, 0.08, 0.12, 0.16, 0.2, 0.25, 0.3),
+    alpha_p_deg=(16.0, 18.0, 20.0, 25.0, 30.0, 40.0, 50.0),
+    r=(0.05, 0.1, 0.15, 0.2, 0.3, 0.4, 0.6),
+)
+"""Bounds lifted until the optimum is inside (sensitivity of Table I to the grid)."""
+
+GRIDS = {"default": ThreePhaseGrid(), "small": SMALL_GRID, "wide": WIDE_GRID}
+"""Named grids (the ``compare --three-phase-grid`` choices)."""
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -319,8 +339,17 @@ def _full_eval(req, setting, params, phases_q) -> Candidate | None:
 
 
 def plan(req: PlanRequest, grid: ThreePhaseGrid | None = None) -> PlanResult:
-    """Exhaustive three-phase grid search for the shortest feasible joint trajectory."""
+    """Exhaustive three-phase grid search for the best feasible trajectory.
+
+    Best = the shortest joint trajectory (objective ``"length"``, the paper's use), or the
+    shortest duration (``"time"``; every reachable grid point is then evaluated).
+    """
     grid = grid or ThreePhaseGrid()
+    by_time = req.objective == "time"
+
+    def score(c: Candidate) -> float:
+        return c.path.duration if by_time else c.check.joint_length
+
     t0 = time.perf_counter()
     setting = make_setting(req)
     params = candidate_params(setting, grid)
@@ -335,7 +364,8 @@ def plan(req: PlanRequest, grid: ThreePhaseGrid | None = None) -> PlanResult:
         bound = arc**2 / (DENSE_SAMPLES - 1)
         order = [i for i in np.argsort(bound) if ok[i]]
         for i in order[: grid.max_full_evals]:
-            if grid.prune and best is not None and BOUND_SAFETY * bound[i] >= best.check.joint_length:
+            if (grid.prune and not by_time and best is not None
+                    and BOUND_SAFETY * bound[i] >= best.check.joint_length):
                 break  # no remaining candidate can be shorter
             p = ThreePhaseParams(*params[i])
             cand = _full_eval(req, setting, p, [ph[i] for ph in phases])
@@ -343,7 +373,7 @@ def plan(req: PlanRequest, grid: ThreePhaseGrid | None = None) -> PlanResult:
             if cand is None:
                 continue
             if cand.check.ok:
-                if best is None or cand.check.joint_length < best.check.joint_length:
+                if best is None or score(cand) < score(best):
                     best = cand
             elif closest is None or cand.check.max_violation < closest.check.max_violation:
                 closest = cand
@@ -353,7 +383,8 @@ def plan(req: PlanRequest, grid: ThreePhaseGrid | None = None) -> PlanResult:
     chosen = best or closest
     if best is not None:
         status = "success"
-        msg = f"shortest feasible three-phase plan of {evaluated} evaluated grid points"
+        what = "fastest" if by_time else "shortest"
+        msg = f"{what} feasible three-phase plan of {evaluated} evaluated grid points"
     elif closest is not None:
         name, v = closest.check.worst()
         status = "infeasible"

@@ -1,0 +1,137 @@
+"""Tests of the PyBullet layer: heightfield placement, joints, contacts, pickling."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+
+from excav_gym.bullet_sim import BulletSim, TerrainGrid, raw_step_bench
+from excav_gym.config import RobotConfig
+from excav_gym.kinematics import load_arm
+from excav_gym.terrain import slope, smooth_random
+
+ROBOT = RobotConfig()
+ARM = load_arm(ROBOT)
+
+
+def _grid(hm) -> TerrainGrid:
+    return TerrainGrid(hm.heights.shape, hm.origin, hm.resolution)
+
+
+@pytest.fixture(scope="module")
+def sim():
+    hm = smooth_random(2, max_tilt_deg=5.0)
+    s = BulletSim(ROBOT, _grid(hm))
+    s.set_terrain(hm.heights)
+    yield s
+    s.close()
+
+
+def test_heightfield_matches_numpy_at_nodes_and_edges(sim):
+    hm = smooth_random(7)
+    sim.set_terrain(hm.heights)
+    rng = np.random.default_rng(0)
+    i = rng.integers(0, hm.nx, 40)
+    j = rng.integers(0, hm.ny - 1, 40)
+    t = rng.uniform(0, 1, 40)  # along the cell edges in y, where the surfaces coincide
+    x = hm.xs[i]
+    y = hm.ys[j] + t * hm.resolution
+    got = sim.terrain_heights_at(np.stack([x, y], axis=1))
+    np.testing.assert_allclose(got, hm.height(x, y), atol=1e-6)  # float32 storage
+
+
+def test_heightfield_matches_planar_terrain_everywhere(sim):
+    hm = slope(-0.05, 12.0)
+    sim.set_terrain(hm.heights)
+    rng = np.random.default_rng(1)
+    xy = np.stack([rng.uniform(0.15, 1.05, 50), rng.uniform(-0.35, 0.35, 50)], axis=1)
+    np.testing.assert_allclose(sim.terrain_heights_at(xy), hm.height(xy[:, 0], xy[:, 1]), atol=1e-6)
+    # rays skip the robot: the arm above a point does not hide the terrain
+    q = ARM.ik(0.6, 0.1, math.radians(-135))
+    sim.reset_joints(q)
+    tip = ARM.tip_world(q)
+    z = sim.terrain_heights_at([tip[:2]])[0]
+    assert z == pytest.approx(float(hm.height(tip[0], tip[1])), abs=1e-6)
+
+
+def test_heights_are_clipped_into_the_fixed_range(sim):
+    lo, hi = sim.grid.height_range
+    h = np.full(sim.grid.shape, 0.0)
+    h[50, 40] = 10.0
+    sim.set_terrain(h)
+    assert sim.terrain.max() == hi
+    assert sim.terrain_heights_at([[0.1 + 0.5, -0.4 + 0.4]])[0] == pytest.approx(hi, abs=1e-6)
+
+
+def test_reset_joints_and_tracking_with_fixed_wrists(sim):
+    sim.set_terrain(np.full(sim.grid.shape, -0.2))
+    q = ARM.ik(0.7, 0.05, math.radians(-135))
+    sim.reset_joints(q)
+    np.testing.assert_allclose(sim.link_position("bucket_tip"), ARM.tip_world(q), atol=1e-9)
+    np.testing.assert_allclose(sim.link_position("bucket_heel"), ARM.heel_world(q), atol=1e-9)
+    v = np.array([0.1, -0.2, 0.2, 0.3])
+    sim.set_joint_velocities(v)
+    sim.apply_bucket_force([0.0, 0.0, -20.0], ARM.tip_world(q))
+    sim.set_bucket_payload(0.3)
+    sim.step(48)
+    q6, qd6 = sim.joint_states()
+    np.testing.assert_allclose(qd6[:4], v, atol=5e-3)
+    np.testing.assert_allclose(q6[:4], q + v * 0.2, atol=5e-3)
+    np.testing.assert_allclose(q6[4:], [ROBOT.wrist_2, ROBOT.wrist_3], atol=1e-4)
+    sim.reset_joints(q)
+    np.testing.assert_allclose(sim.joint_states()[1], 0.0, atol=1e-12)
+
+
+def test_arm_terrain_contacts(sim):
+    sim.set_terrain(np.full(sim.grid.shape, 0.0))
+    q = ARM.ik(0.7, 0.05, math.radians(-135))
+    sim.reset_joints(q)
+    assert sim.arm_terrain_contacts() == ()
+    # tip 20 cm deep: the wrist links are in the ground; the bucket itself never counts
+    q = ARM.ik(0.7, -0.2, math.radians(-135))
+    sim.reset_joints(q)
+    names = sim.arm_terrain_contacts()
+    assert names and "bucket" not in names
+    assert set(names) <= {"forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link", "ee_link"}
+    assert sim.links_near_terrain(np.full(sim.grid.shape, -1.0)) == ()
+
+
+def test_pickle_rebuilds_the_world(sim):
+    hm = smooth_random(3)
+    sim.set_terrain(hm.heights)
+    q = ARM.ik(0.65, 0.05, math.radians(-140))
+    sim.reset_joints(q)
+    sim.set_joint_velocities([0.05, 0.0, 0.1, 0.0])
+    sim.step(10)
+    clone = pickle.loads(pickle.dumps(sim))
+    try:
+        a, b = sim.joint_states(), clone.joint_states()
+        np.testing.assert_allclose(a[0], b[0], atol=1e-12)
+        np.testing.assert_allclose(clone.terrain, sim.terrain)
+        sim.step(24)
+        clone.step(24)
+        np.testing.assert_allclose(sim.joint_states()[0], clone.joint_states()[0], atol=1e-5)
+    finally:
+        clone.close()
+
+
+def test_close_is_idempotent_and_render():
+    hm = slope(0.0, 5.0)
+    s = BulletSim(ROBOT, _grid(hm))
+    s.set_terrain(hm.heights)
+    img = s.render_rgb(64, 48)
+    assert img.shape == (48, 64, 3) and img.dtype == np.uint8 and img.std() > 0
+    s.close()
+    s.close()
+    assert s.closed
+    with pytest.raises(RuntimeError, match="closed"):
+        s.step(1)
+    closed = pickle.loads(pickle.dumps(s))
+    assert closed.closed
+
+
+def test_raw_step_bench_runs():
+    assert raw_step_bench(steps=20) > 0

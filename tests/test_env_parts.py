@@ -1,0 +1,203 @@
+"""Unit tests of the environment's pieces: fast pose and surface, costs, rewards, obs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from excav_gym.config import RobotConfig, RuleConfig
+from excav_gym.envs.config import EnvConfig, RewardWeights, TaskConfig
+from excav_gym.envs.costs import DigCosts, Sample
+from excav_gym.envs.observation import BOUND, LAYOUT, ObservationBuilder
+from excav_gym.envs.pose import Poser
+from excav_gym.envs.rewards import INFO_KEYS, reward_terms
+from excav_gym.envs.surface import Surface
+from excav_gym.kinematics import load_arm
+from excav_gym.terrain import slope, smooth_random
+
+ARM = load_arm(RobotConfig())
+
+
+def test_poser_matches_planar_arm():
+    rng = np.random.default_rng(0)
+    poser = Poser(ARM)
+    for _ in range(50):
+        q = rng.uniform([-1, -2.5, 0.3, -4], [1, -0.3, 2.5, 0])
+        qd = rng.uniform(-0.3, 0.3, 4)
+        p = poser.pose(q, qd)
+        np.testing.assert_allclose(p.tip, ARM.tip_rz(q), atol=1e-12)
+        np.testing.assert_allclose(p.tip_world, ARM.tip_world(q), atol=1e-12)
+        np.testing.assert_allclose(p.heel_world, ARM.heel_world(q), atol=1e-12)
+        np.testing.assert_allclose(p.heading, ARM.heading(q), atol=1e-12)
+        assert p.heading_angle == pytest.approx(float(ARM.heading_angle(q)), abs=1e-12)
+        for w, point in zip(p.points_world, ARM.points, strict=True):
+            np.testing.assert_allclose(w, ARM.point_world(q, point), atol=1e-12)
+        _, jac = ARM.tip_world_jacobian(q)
+        np.testing.assert_allclose(p.tip_velocity_world, jac @ qd, atol=1e-12)
+        _, jrz = ARM.point_rz_jacobian(q, ARM.tip)
+        np.testing.assert_allclose(p.tip_velocity, jrz @ qd, atol=1e-12)
+        np.testing.assert_allclose(p.lateral[:2], ARM.plane(q[0]).normal, atol=1e-12)
+
+
+def test_surface_matches_heightmap():
+    hm = smooth_random(4, max_tilt_deg=5.0)
+    s = Surface(hm.heights, hm.origin, hm.resolution)
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-0.1, 1.3, 200)
+    y = rng.uniform(-0.6, 0.6, 200)
+    x[:3] = (hm.x_max, hm.origin[0], 0.5)  # edges
+    y[:3] = (hm.y_max, 0.0, hm.origin[1])
+    np.testing.assert_allclose(s.heights_at(x, y), hm.height(x, y), atol=1e-15)
+    d = np.array([math.cos(0.3), math.sin(0.3)])
+    gx, gy = hm.gradient(x, y)
+    for k in range(len(x)):
+        z, sl = s.height_slope(x[k], y[k], d[0], d[1])
+        assert z == pytest.approx(float(hm.height(x[k], y[k])), abs=1e-15)
+        assert s.height(x[k], y[k]) == pytest.approx(z, abs=1e-15)
+        assert sl == pytest.approx(gx[k] * d[0] + gy[k] * d[1], abs=1e-12)
+
+
+def test_surface_follows_live_array():
+    hm = slope(0.0, 10.0)
+    h = np.array(hm.heights)
+    s = Surface(h, hm.origin, hm.resolution)
+    before = s.height(0.5, 0.0)
+    h += 0.1
+    assert s.height(0.5, 0.0) == pytest.approx(before + 0.1)
+    assert s.heights_at(np.array([0.5]), np.array([0.0]))[0] == pytest.approx(before + 0.1)
+
+
+def _sample(r, z, v, h_deg, surface=0.0):
+    a = math.radians(h_deg)
+    return Sample((r, z), v, (math.cos(a), math.sin(a)), surface, 0.0)
+
+
+def _flat(lam):
+    return 0.0, 0.0
+
+
+def test_costs_valid_dig_is_free():
+    """Enter down-and-back, turn clockwise with the heading ahead, leave heading up."""
+    c = DigCosts(RuleConfig())
+    c.reset(_sample(0.70, 0.01, (-0.01, -0.02), -110))
+    seq = [
+        _sample(0.69, -0.01, (-0.01, -0.02), -110),  # entry
+        _sample(0.67, -0.02, (-0.02, -0.005), -160),
+        _sample(0.65, -0.02, (-0.02, 0.0), -170),
+        _sample(0.64, -0.01, (0.0, 0.02), -230),
+        _sample(0.64, 0.01, (0.0, 0.02), -240),  # exit, heading 120 deg (up)
+    ]
+    events = [c.step(s, _flat) for s in seq]
+    assert events[0].entered and not events[0].exited
+    assert events[-1].exited and not events[-1].in_soil
+    for e in events:
+        assert e.total == pytest.approx(0.0, abs=1e-12), e.costs
+
+
+def test_costs_push_and_turn_violations():
+    c = DigCosts(RuleConfig())
+    c.reset(_sample(0.70, -0.01, (0.0, -0.02), -180))
+    # plate flat, moving straight down below the surface: the underside presses (rule 5)
+    e = c.step(_sample(0.70, -0.03, (0.0, -0.02), -180), _flat)
+    assert e.costs[4] == pytest.approx(1.0)
+    # heading turning counter-clockwise (rule 8)
+    e = c.step(_sample(0.70, -0.04, (0.0, -0.02), -170), _flat)
+    assert e.costs[7] > 0.1
+    # translation turning counter-clockwise (rule 4): from down to down-and-away
+    e = c.step(_sample(0.71, -0.05, (0.02, -0.02), -170), _flat)
+    assert e.costs[3] > 0.5
+
+
+def test_costs_entry_and_exit_rules():
+    c = DigCosts(RuleConfig())
+    # entering with the heading pointing up (rule 6) and moving sideways-down
+    c.reset(_sample(0.70, 0.001, (-0.02, -0.001), 90))
+    e = c.step(_sample(0.68, -0.001, (-0.02, -0.001), 90), _flat)
+    assert e.entered and e.costs[5] > 0.5 and e.costs[1] > 0.1
+    assert e.costs[0] == pytest.approx(0.0, abs=1e-9)  # interpolated crossing on the surface
+    # the episode ends with the tip still 3 cm deep: rule 1 violated by the depth
+    e = c.step(_sample(0.66, -0.03, (-0.02, -0.02), -170), _flat, final=True)
+    assert e.costs[0] == pytest.approx(0.03 - RuleConfig().surface_tol)
+    assert e.costs[6] > 0  # heading not up at the end (rule 7)
+
+
+def test_costs_slow_samples_skip_direction_rules():
+    c = DigCosts(RuleConfig(), min_speed=1e-3)
+    c.reset(_sample(0.70, -0.02, (-0.01, 0.0), -170))
+    c.step(_sample(0.69, -0.02, (-0.01, 0.0), -170), _flat)
+    # almost at rest with a jittering velocity: no rule 4/5 verdict
+    e = c.step(_sample(0.69, -0.02, (1e-6, -1e-6), -170), _flat)
+    assert e.costs[3] == 0.0 and e.costs[4] == 0.0
+
+
+def test_reward_terms_telescope_and_modes():
+    w = RewardWeights()
+    kb = [0.0, 0.5, 1.2, 2.1, 2.6, 2.4]
+    total = sum(
+        reward_terms(w, a, b, 2.0, 0.0, 0.0, False, False)["reward_progress"]
+        + reward_terms(w, a, b, 2.0, 0.0, 0.0, False, False)["reward_overfill"]
+        for a, b in zip(kb[:-1], kb[1:], strict=True)
+    )
+    assert total == pytest.approx(w.progress * 2.0 - w.overfill * 0.4)
+    t = reward_terms(RewardWeights.for_mode("sparse"), 0.0, 1.0, 2.0, 3.0, 1.0, False, True)
+    assert set(t) == set(INFO_KEYS) and all(v == 0.0 for v in t.values())
+    t = reward_terms(
+        RewardWeights.for_mode("sparse", cost=0.5), 0.0, 1.0, 2.0, 3.0, 1.0, True, False
+    )
+    assert t["reward_success"] == 10.0 and t["reward_cost"] == -0.5
+    with pytest.raises(ValueError, match="reward_mode"):
+        RewardWeights.for_mode("shaped")
+
+
+def test_observation_layout_and_bounds():
+    b = ObservationBuilder(RobotConfig())
+    assert b.size == sum(n for _, n in LAYOUT) == b.space.shape[0]
+    obs = b.build(
+        np.array([0.0, -1.0, 1.7, -3.0]),
+        np.zeros(4),
+        (0.7, 0.0),
+        (-0.7, -0.7),
+        (0.0, 0.0),
+        np.full(16, 100.0),
+        1.0,
+        (1.0, 1.5),
+        2e-4,
+        0.5,
+        True,
+        0.02,
+    )
+    assert obs.dtype == np.float32 and b.space.contains(obs)
+    assert np.all(obs[b.slices["profile"]] == BOUND)  # clipped into the bounds
+    assert obs[b.slices["in_soil"]][0] == 1.0
+    assert obs[b.slices["held"]][0] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize(
+    ("cls", "kwargs", "match"),
+    [
+        (TaskConfig, {"start_x": (0.9, 0.5)}, "start_x"),
+        (TaskConfig, {"terrain_weights": (0.0, 0.0, 0.0)}, "terrain_weights"),
+        (TaskConfig, {"min_fill": 2.0}, "min_fill"),
+        (EnvConfig, {"substeps": 0}, "substeps"),
+        (RewardWeights, {"success": -1.0}, "success"),
+    ],
+)
+def test_configs_reject_bad_values(cls, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        cls(**kwargs)
+
+
+def test_height_query_gives_the_same_swept_volume():
+    from excav_gym.envs.surface import HeightQuery
+    from excav_gym.swept_volume import swept_volume
+
+    hm = smooth_random(5)
+    q = HeightQuery(Surface(hm.heights, hm.origin, hm.resolution))
+    t = np.linspace(0, 1, 30)
+    tips = np.stack([0.75 - 0.2 * t, np.full(30, 0.1), -0.05 - 0.06 * np.sin(np.pi * t)], axis=1)
+    lat = np.array([0.0, 1.0])
+    a = swept_volume(tips, lat, hm, 0.08, 5).volume
+    b = swept_volume(tips, lat, q, 0.08, 5).volume
+    assert a > 0 and b == pytest.approx(a, rel=1e-12)

@@ -1,0 +1,131 @@
+"""The planner command line, run as a user would: ``python -m planners plan ...``.
+
+DESIGN section 3: exit 0 with a plan that satisfies every constraint, 3 when none was found
+(the JSON still written, with the reason), 2 for a bad request (one line on stderr, no
+traceback).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from excav_gym.config import JOINT_NAMES
+from excav_gym.rules import RULES
+
+ROOT = Path(__file__).resolve().parents[1]
+
+GOOD = ["--terrain", "flat:0", "--start-x", "0.6", "--kbf", "2,2.25", "--objective", "length"]
+"""A request the planner solves (one of the paper's conditions)."""
+
+
+def run_cli(*args: str, timeout: float = 240.0) -> subprocess.CompletedProcess:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    env.setdefault("MPLBACKEND", "Agg")
+    return subprocess.run(
+        [sys.executable, "-m", "planners", *args], cwd=ROOT, env=env, capture_output=True,
+        text=True, timeout=timeout,
+    )
+
+
+def with_option(option: str, value: str) -> list[str]:
+    """``GOOD`` with ``option`` replaced by (or extended with) ``value``."""
+    args = list(GOOD)
+    if option in args:
+        args[args.index(option) + 1] = value
+    else:
+        args += [option, value]
+    return args
+
+
+def test_success_writes_plan_and_plot(tmp_path):
+    out, png = tmp_path / "plan.json", tmp_path / "plot" / "plan.png"
+    p = run_cli("plan", *GOOD, "--out", str(out), "--plot", str(png))
+    assert p.returncode == 0, p.stderr
+    assert "Traceback" not in p.stderr
+    assert "success" in p.stdout
+
+    d = json.loads(out.read_text())
+    assert d["status"] == "success"
+    assert d["method"] == "one-stage" and d["objective"] == "length"
+    assert d["request"]["terrain"] == "flat:0"
+    assert d["request"]["kbf"] == [2.0, 2.25]
+    assert d["joint_names"] == list(JOINT_NAMES)
+    assert 2.0 <= d["kbf"] <= 2.25
+    assert d["max_violation"] <= 1e-3
+    t = np.asarray(d["samples"]["t"])
+    assert t.size >= 200 and t[0] == 0.0 and t[-1] == pytest.approx(d["duration"])
+    assert np.asarray(d["samples"]["tip"]).shape == (t.size, 3)
+    assert np.asarray(d["samples"]["heading"]).shape == (t.size, 3)
+    assert np.asarray(d["knots"]["q"]).shape[1] == 6
+    assert abs(d["samples"]["tip"][0][0] - 0.6) <= 0.005
+
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert sorted(q.name for q in tmp_path.rglob("*")) == ["plan.json", "plan.png", "plot"]
+
+
+BAD = [
+    ("--kbf", "2,1", "kbf"),
+    ("--kbf", "0,1", "kbf"),
+    ("--kbf", "a,b", "kbf"),
+    ("--start-x", "2.5", "start_x"),
+    ("--vmax", "0", "vmax"),
+    ("--vmax", "-1", "vmax"),
+    ("--objective", "foo", "objective"),
+    ("--method", "foo", "method"),
+    ("--terrain", "nosuch.npz", "nosuch.npz"),
+    ("--terrain", "bogus:1", "bogus"),
+    ("--finish-time", "1000", "finish_time"),
+]
+
+
+@pytest.mark.parametrize("option,value,word", BAD, ids=[f"{o}={v}" for o, v, _ in BAD])
+def test_bad_request_exits_2_with_one_line(tmp_path, option, value, word):
+    out = tmp_path / "plan.json"
+    p = run_cli("plan", *with_option(option, value), "--out", str(out))
+    assert p.returncode == 2, (p.returncode, p.stdout, p.stderr)
+    assert "Traceback" not in p.stderr
+    lines = p.stderr.strip("\n").split("\n")
+    assert len(lines) == 1, p.stderr
+    assert lines[0].startswith("error:")
+    assert word in lines[0], lines[0]
+    assert not out.exists()
+
+
+def test_unwritable_output_exits_2_with_one_line(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    p = run_cli("plan", *GOOD, "--out", str(blocker / "plan.json"))
+    assert p.returncode == 2, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr
+    assert len(p.stderr.strip("\n").split("\n")) == 1, p.stderr
+
+
+def test_missing_required_argument_exits_2(tmp_path):
+    p = run_cli("plan", "--terrain", "flat:0", "--out", str(tmp_path / "x.json"))
+    assert p.returncode == 2
+    assert "Traceback" not in p.stderr
+    assert len(p.stderr.strip("\n").split("\n")) == 1, p.stderr
+
+
+def test_infeasible_request_exits_3_and_writes_the_reason(tmp_path):
+    out = tmp_path / "plan.json"
+    p = run_cli("plan", *with_option("--kbf", "40,41"), "--starts", "2", "--out", str(out))
+    assert p.returncode == 3, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr
+    d = json.loads(out.read_text())
+    assert d["status"] == "infeasible"
+    msg = d["message"]
+    assert msg and "\n" not in msg
+    names = (*RULES, "kbf", "start", "velocity", "acceleration", "positions", "clearance",
+             "joint", "limit", "reach")
+    assert any(n in msg for n in names), msg
+    assert d["request"]["kbf"] == [40.0, 41.0]
+    assert d["joint_names"] == list(JOINT_NAMES)

@@ -6,7 +6,9 @@ Measures, in one run on this machine:
   substeps per control step under random velocity commands, without the soil model,
   observation, costs or rewards (``excav_gym.bullet_sim.raw_step_bench``);
 * env steps/s in one process (``gymnasium.make``, random actions, auto-reset), measured in
-  chunks interleaved with the raw bound so that both see the same machine load;
+  chunks interleaved with the raw bound so that both see the same machine load, after
+  ``--warm-resets`` resets (the soil model caches tables per soil parameters; a long
+  training run sees the warm state);
 * env steps/s with SB3 ``SubprocVecEnv`` on 2 workers (total env steps over both);
 * resident memory (RSS) growth over 500 resets (each followed by a few steps);
 * milliseconds per 320x240 ``rgb_array`` frame.
@@ -57,33 +59,53 @@ def env_chunk(env, rng: np.random.Generator, steps: int, stats: dict) -> float:
     return time.perf_counter() - start
 
 
-def single_process(steps: int, chunks: int, seed: int) -> dict:
+def _timed(obj, name: str, stats: dict, key: str) -> None:
+    """Accumulate the time spent in ``obj.name`` into ``stats[key]``."""
+    fn = getattr(obj, name)
+
+    def wrapper(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            stats[key] += time.perf_counter() - t
+
+    setattr(obj, name, wrapper)
+
+
+def single_process(steps: int, chunks: int, seed: int, warm_resets: int) -> dict:
     env = gym.make(ENV_ID)
     env.reset(seed=seed)
+    for _ in tqdm(range(warm_resets), desc="warm-up resets", unit="reset"):
+        env.reset()  # fills the soil model's per-soil caches (steady state of a long run)
     rng = np.random.default_rng(seed)
-    stats = {"in_soil": 0, "reset_s": 0.0, "episodes": 0}
-    env_chunk(env, rng, 200, dict(stats))  # warm-up (caches, first heightfield writes)
+    stats = {"in_soil": 0, "reset_s": 0.0, "episodes": 0, "soil_reset_s": 0.0}
+    env_chunk(env, rng, 200, dict(stats))  # warm-up steps
+    _timed(env.unwrapped.soil, "reset", stats, "soil_reset_s")
     chunk = max(1, steps // chunks)
     env_time = raw_time = 0.0
-    raw_rates = []
     with tqdm(total=2 * chunk * chunks, desc="env vs raw (1 process)", unit="step") as bar:
         for k in range(chunks):
             env_time += env_chunk(env, rng, chunk, stats)
             bar.update(chunk)
             rate = raw_step_bench(steps=chunk, seed=seed + k)
-            raw_rates.append(rate)
             raw_time += chunk / rate
             bar.update(chunk)
     env.close()
     n = chunk * chunks
+    episodes = max(stats["episodes"], 1)
     return {
         "steps": n,
         "env_steps_per_s": n / env_time,
         "raw_steps_per_s": n / raw_time,
-        "ratio_to_raw": (n / env_time) / (n / raw_time),
+        "ratio_to_raw": raw_time / env_time,
+        "ratio_to_raw_without_resets": raw_time / (env_time - stats["reset_s"]),
         "episodes": stats["episodes"],
-        "mean_reset_ms": 1e3 * stats["reset_s"] / max(stats["episodes"], 1),
+        "mean_reset_ms": 1e3 * stats["reset_s"] / episodes,
+        "mean_soil_reset_ms": 1e3 * stats["soil_reset_s"] / episodes,
+        "reset_share": stats["reset_s"] / env_time,
         "in_soil_fraction": stats["in_soil"] / n,
+        "warm_resets": warm_resets,
     }
 
 
@@ -159,17 +181,23 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--chunks", type=int, default=8, help="env/raw interleaving chunks")
     ap.add_argument("--vec-steps", type=int, default=1500, help="SubprocVecEnv steps")
     ap.add_argument("--resets", type=int, default=500)
+    ap.add_argument(
+        "--warm-resets", type=int, default=300, help="resets before timing (soil caches)"
+    )
     ap.add_argument("--frames", type=int, default=60)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", default="results/env_speed.json")
     args = ap.parse_args(argv)
+    if args.warm_resets < 0:
+        print("error: --warm-resets must be >= 0", file=sys.stderr)
+        return 2
     for name in ("steps", "chunks", "vec_steps", "resets", "frames"):
         if getattr(args, name) < 1:
             print(f"error: --{name.replace('_', '-')} must be >= 1", file=sys.stderr)
             return 2
 
     load0 = os.getloadavg()
-    single = single_process(args.steps, args.chunks, args.seed)
+    single = single_process(args.steps, args.chunks, args.seed, args.warm_resets)
     vec = subproc(args.vec_steps, args.seed)
     mem = memory(args.resets, args.seed)
     frame = frames(args.frames, args.seed)
@@ -233,7 +261,19 @@ def main(argv: list[str] | None = None) -> int:
             "<= 30",
             passed["frame_ms"],
         ),
-        ("mean reset, ms", f"{single['mean_reset_ms']:.2f}", "", None),
+        (
+            "ratio env / raw without the resets",
+            f"{single['ratio_to_raw_without_resets']:.2f}",
+            "",
+            None,
+        ),
+        (
+            "mean reset, ms (of which soil model)",
+            f"{single['mean_reset_ms']:.2f} ({single['mean_soil_reset_ms']:.2f})",
+            "",
+            None,
+        ),
+        ("share of env time in resets", f"{100 * single['reset_share']:.0f} %", "", None),
         ("steps with the tip in the soil", f"{100 * single['in_soil_fraction']:.0f} %", "", None),
     ]
     print()

@@ -108,6 +108,31 @@ class PlanarArm:
             jac[..., :, k + 1] = _perp(p - jk)
         return p, jac
 
+    def points_rz_jacobian(
+        self, q: np.ndarray, points: tuple[ArmPoint, ...]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(r, z) [P, ..., 2]`` of several points and Jacobians ``[P, ..., 2, 4]``.
+
+        The chain (joint positions) is computed once for all points.
+        """
+        q = np.asarray(q, dtype=float)
+        q2, q3, q4 = q[..., 1], q[..., 2], q[..., 3]
+        j2 = np.broadcast_to(self._xz(self.j2), q.shape[:-1] + (2,))
+        j3 = j2 + _rot_xz(np.broadcast_to(self._xz(self.a2), j2.shape), q2)
+        j4 = j3 + _rot_xz(np.broadcast_to(self._xz(self.a3), j2.shape), q2 + q3)
+        joints = (j2, j3, j4)
+        angles = (q2, q2 + q3, q2 + q3 + q4)
+        ps, js = [], []
+        for pt in points:
+            base = joints[pt.link - 1]
+            p = base + _rot_xz(np.broadcast_to(self._xz(pt.c), j2.shape), angles[pt.link - 1])
+            jac = np.zeros(q.shape[:-1] + (2, 4))
+            for k in range(pt.link):
+                jac[..., :, k + 1] = _perp(p - joints[k])
+            ps.append(p)
+            js.append(jac)
+        return np.stack(ps), np.stack(js)
+
     def heading_angle(self, q: np.ndarray) -> np.ndarray:
         """Heading angle ``atan2(h_z, h_r)`` (rad, unwrapped: offset - (q2+q3+q4))."""
         q = np.asarray(q, dtype=float)

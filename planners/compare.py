@@ -456,12 +456,13 @@ def draw_figure(out_dir: Path, table: int, cond: Condition, path: Path | None = 
     axes[0].set_title(f"Joint trajectories, start ({cond.x:g}, {cond.z:g}) m, K_bf = {cond.kbf:g}")
     axes[0].legend(fontsize=7, ncol=2)
     ax = axes[1]
-    r_all = []
+    r_all, z_all = [], []
     for m, d in plans.items():
         tip = np.asarray(d["samples"]["tip"])
         rz = setting.plane.to_plane(tip)
         hv = setting.plane.vec_to_plane(np.asarray(d["samples"]["heading"]))
         r_all.append(rz[:, 0])
+        z_all += [rz[:, 1], rz[:, 1] + 0.03 * hv[:, 1]]
         label = f"{m}: length {d['joint_length']:.4f}, {d['duration']:.2f} s, K_bf {d['kbf']:.2f}"
         ax.plot(rz[:, 0], rz[:, 1], color=colours[m], label=label)
         idx = np.linspace(0, len(rz) - 1, 13).astype(int)
@@ -470,11 +471,13 @@ def draw_figure(out_dir: Path, table: int, cond: Condition, path: Path | None = 
     r = np.concatenate(r_all)
     rr = np.linspace(r.min() - 0.05, r.max() + 0.05, 200)
     ax.plot(rr, setting.terrain.profile(setting.plane, rr)[0], "--", color="0.5", label="terrain")
+    z = np.concatenate(z_all)
+    ax.set_ylim(z.min() - 0.01, max(z.max(), float(setting.terrain.profile(setting.plane, rr)[0].max())) + 0.01)
     ax.set_aspect("equal")
     ax.set_xlabel("r (m, away from the robot)")
     ax.set_ylabel("z (m)")
     ax.set_title("Bucket-tip paths (arrows: heading)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.45), ncol=1)
     fig.tight_layout()
     path = path or out_dir / f"table{table}_{cond.name}.png"
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -19,11 +19,20 @@ def joint_length(ev) -> tuple[float, np.ndarray]:
     return float(np.sum(d * d)), 2.0 * np.einsum("mc,mcx->x", d, dx)
 
 
+TIME_LENGTH_WEIGHT = 0.0
+"""Optional weight (s/rad^2) of the joint length inside the time objective (a tie-breaker
+between near-minimal-time paths). Off by default: it did not make plain SLSQP converge."""
+
+
 def total_time(ev) -> tuple[float, np.ndarray]:
-    """Total duration ``sum(dt)`` (s)."""
+    """Total duration ``sum(dt)`` (s), plus ``TIME_LENGTH_WEIGHT`` x the joint length."""
     g = np.zeros(ev.layout.nx)
     g[ev.layout.dt_slice] = 1.0
-    return float(np.sum(ev.dt)), g
+    f = float(np.sum(ev.dt))
+    if TIME_LENGTH_WEIGHT:
+        fl, gl = joint_length(ev)
+        f, g = f + TIME_LENGTH_WEIGHT * fl, g + TIME_LENGTH_WEIGHT * gl
+    return f, g
 
 
 OBJECTIVES: dict[str, Callable] = {"length": joint_length, "time": total_time}
@@ -31,3 +40,7 @@ OBJECTIVES: dict[str, Callable] = {"length": joint_length, "time": total_time}
 
 OBJECTIVE_SCALE: dict[str, float] = {"length": 1.0, "time": 0.05}
 """Scale that makes each objective O(1) for the optimizer."""
+
+NEEDS_TRUST_REGION: dict[str, bool] = {"length": False, "time": True}
+"""Objectives whose plain SLSQP runs diverge (the linear time objective collapses every
+interval at once) go straight to the trust-region loop."""

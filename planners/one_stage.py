@@ -177,9 +177,43 @@ def optimise(
         dt0 = x0[layout.dt_slice]
         bounds[layout.n_q :] = np.stack([dt0, dt0], axis=1)
     if not trust:
-        res = _slsqp(fun, x0, bounds, cons, req.max_iter)
-        return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
+        if fixed_dt:
+            res = _slsqp(fun, x0, bounds, cons, req.max_iter)
+            return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
+        return _slsqp_log_dt(fun, cons, x0, bounds, layout, req.max_iter)
     return _trust_region(fun, prob, cons, x0, bounds, layout, req.max_iter)
+
+
+def _slsqp_log_dt(fun, cons, x0, bounds, layout: Layout, maxiter: int):
+    """SLSQP over ``y = (Q, log dt)``: intervals change multiplicatively, which keeps the
+    quasi-Newton steps of the time objective from collapsing every interval at once."""
+    sl = layout.dt_slice
+
+    def to_x(y):
+        x = np.array(y, dtype=float)
+        x[sl] = np.exp(y[sl])
+        return x
+
+    def col(y):
+        d = np.ones(layout.nx)
+        d[sl] = np.exp(y[sl])
+        return d
+
+    def fun_y(y):
+        f, g = fun(to_x(y))
+        return f, g * col(y)
+
+    cons_y = [
+        {"type": c["type"], "fun": (lambda y, c=c: c["fun"](to_x(y))),
+         "jac": (lambda y, c=c: c["jac"](to_x(y)) * col(y)[None, :])}
+        for c in cons
+    ]
+    yb = bounds.copy()
+    yb[sl] = np.log(bounds[sl])
+    y0 = np.array(x0, dtype=float)
+    y0[sl] = np.log(np.clip(x0[sl], bounds[sl, 0], bounds[sl, 1]))
+    res = _slsqp(fun_y, y0, yb, cons_y, maxiter)
+    return to_x(res.x), int(res.nit), bool(res.success), str(res.message)
 
 
 def _slsqp(fun, x0, bounds, cons, maxiter):
@@ -252,10 +286,12 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
         xf = rescale_time(setting, layout, xf, req)
     # plain SLSQP is fast when it converges; if it leaves the feasible set, redo the
     # objective phase inside the trust region from the same feasible point
-    x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, trust=False, **kw)
+    name = req.objective if kw.get("objective") is None else kw["objective"]
+    plain = not objectives.NEEDS_TRUST_REGION.get(name, False)
+    x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, trust=not plain, **kw)
     it += it0
     chk = _check_x(checker, req, layout, x)
-    if not (ok and chk.ok):
+    if plain and not (ok and chk.ok):
         x2, it2, ok2, msg2 = optimise(req, setting, layout, xf, req.per_segment, **kw)
         it += it2
         chk2 = _check_x(checker, req, layout, x2)

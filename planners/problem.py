@@ -164,14 +164,13 @@ class Evaluation:
         t_x = np.einsum("ij,jcx->icx", path_translation_matrix(self.m), p_x)
         h_x = self.heading[1]
         res = evaluate_rules(self.samples, self.s.rules, jac=True)
+        nx = self.layout.nx
+        px, tx, hx = p_x.reshape(-1, nx), t_x.reshape(-1, nx), h_x.reshape(-1, nx)
         cs, js = [], []
-        for name, r in res.items():
+        for r in res.values():
             c = -r.g
-            j = -(
-                np.einsum("kmc,mcx->kx", r.dp, p_x)
-                + np.einsum("kmc,mcx->kx", r.dt, t_x)
-                + np.einsum("kmc,mcx->kx", r.dh, h_x)
-            )
+            k = len(c)
+            j = -(r.dp.reshape(k, -1) @ px + r.dt.reshape(k, -1) @ tx + r.dh.reshape(k, -1) @ hx)
             if self.s.aggregate_rules and len(c) > 4:
                 c, j = ks_min(10.0 * c, 10.0 * j)
             cs.append(c)
@@ -233,14 +232,17 @@ class Evaluation:
 
     def clearance_constraints(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm points above the terrain by their radius (scaled: 10 per m)."""
+        pts = self.s.arm.points
+        p, jac = self.s.arm.points_rz_jacobian(self.q4, pts)  # [P, m, 2], [P, m, 2, 4]
+        z, slope = self.s.terrain.profile(self.s.plane, p[..., 0])
+        radius = np.array([pt.radius for pt in pts])[:, None]
+        gap = 10.0 * (p[..., 1] - z - radius)  # [P, m]
+        # d gap / dq (active boom/stick/bucket), then through the spline weights
+        dgap_dq = 10.0 * (jac[..., 1, 1:] - slope[..., None] * jac[..., 0, 1:])  # [P, m, 3]
+        dgap_dx = np.einsum("pmc,mcx->pmx", dgap_dq, self.q_x)
         cs, js = [], []
-        for pt in self.s.arm.points:
-            p, jac = self.s.arm.point_rz_jacobian(self.q4, pt)
-            p_x = np.einsum("mab,mbx->max", jac[:, :, 1:], self.q_x)
-            z, slope = self.s.terrain.profile(self.s.plane, p[:, 0])
-            c, j = ks_min(
-                10.0 * (p[:, 1] - z - pt.radius), 10.0 * (p_x[:, 1] - slope[:, None] * p_x[:, 0])
-            )
+        for i in range(len(pts)):
+            c, j = ks_min(gap[i], dgap_dx[i])
             cs.append(c)
             js.append(j)
         return np.concatenate(cs), np.concatenate(js)

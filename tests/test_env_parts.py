@@ -201,3 +201,13 @@ def test_height_query_gives_the_same_swept_volume():
     a = swept_volume(tips, lat, hm, 0.08, 5).volume
     b = swept_volume(tips, lat, q, 0.08, 5).volume
     assert a > 0 and b == pytest.approx(a, rel=1e-12)
+
+
+def test_surface_along_a_line():
+    hm = smooth_random(6)
+    s = Surface(hm.heights, hm.origin, hm.resolution)
+    t = np.linspace(-0.3, 0.2, 16)
+    for x0, y0, ang in ((0.6, 0.1, 0.3), (1.05, 0.35, -0.2), (0.15, -0.38, 2.0)):
+        d = (math.cos(ang), math.sin(ang))
+        got = s.along(x0, y0, d[0], d[1], t)
+        np.testing.assert_allclose(got, hm.height(x0 + t * d[0], y0 + t * d[1]), atol=1e-15)

@@ -214,11 +214,6 @@ def test_time_objective_is_faster_than_length(solved, time_plan):
     assert res_time.duration < res_len.duration
 
 
-@pytest.mark.xfail(
-    strict=False,
-    reason="with the default max_iter=150 the length objective stops far from its optimum "
-    "(trust-region iteration cap): its joint length can exceed the time objective's",
-)
 def test_length_objective_gives_the_shorter_joint_path(solved, time_plan):
     _, res_len = solved[FAST[0]]
     _, res_time = time_plan

@@ -27,7 +27,7 @@ sample ``s0`` and the current ``s1`` (tip ``p``, tip velocity ``v``, heading ``h
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,8 +41,7 @@ ENTRY_RULES = ("rule1", "rule2", "rule6")
 EXIT_RULES = ("rule1", "rule3", "rule7")
 
 
-@dataclass(frozen=True, slots=True)
-class Sample:
+class Sample(NamedTuple):
     """One time sample of the bucket in the digging plane.
 
     ``p`` tip ``(r, z)``, ``v`` tip velocity ``(r, z)`` (m/s), ``h`` unit heading,
@@ -61,8 +60,7 @@ class Sample:
         return self.surface_z - self.p[1]
 
 
-@dataclass(frozen=True, slots=True)
-class StepCosts:
+class StepCosts(NamedTuple):
     """Costs of one step (``costs[k]`` for rule ``k + 1``) and the dig events."""
 
     costs: tuple[float, ...]

@@ -194,10 +194,11 @@ class UR5DigEnv(gym.Env):
         return self._ref.height(x, y) - z
 
     def _profile(self, pose: Pose) -> np.ndarray:
-        c, s = math.cos(pose.swing), math.sin(pose.swing)
-        lat = self.arm.lateral
-        r = pose.tip[0] + self.obs_builder.profile_offsets
-        return self._surface.heights_at(c * r - s * lat, s * r + c * lat)
+        # points r_tip + offsets on the tip's plane line: start at the tip, step along e_r
+        x, y, _ = pose.tip_world
+        return self._surface.along(
+            x, y, pose.lateral[1], -pose.lateral[0], self.obs_builder.profile_offsets
+        )
 
     def _clearance(self, pose: Pose) -> float:
         """Smallest height (m) of an arm point's body above the current soil surface."""

@@ -83,6 +83,9 @@ class ObservationBuilder:
         self._inv_volume = 1.0 / bucket_volume
         self.space = spaces.Box(-BOUND, BOUND, shape=(self.size,), dtype=np.float32)
         self._buf = np.zeros(self.size)
+        self._k = self.slices["kbf"].start  # the layout's fixed order is used in build()
+        if self.slices["profile"].start != 14 or self.slices["depth"].stop != self.size:
+            raise AssertionError("ObservationBuilder.build assumes the LAYOUT order")
 
     def build(
         self,
@@ -101,24 +104,26 @@ class ObservationBuilder:
     ) -> np.ndarray:
         """The observation (a new float32 array). ``profile`` holds the surface heights
         (m) at ``tip r + profile_offsets``; ``held`` is in m^3."""
-        b, s = self._buf, self.slices
-        b[s["q"]] = (q - self._mid) * self._inv_half
-        b[s["qd"]] = qd * self._inv_vmax
-        k = s["tip"].start
-        b[k] = (tip[0] - R_CENTRE) / R_SCALE
-        b[k + 1] = tip[1] / Z_SCALE
-        b[k + 2] = heading[0]
-        b[k + 3] = heading[1]
-        b[k + 4] = tip_velocity[0] / V_SCALE
-        b[k + 5] = tip_velocity[1] / V_SCALE
-        b[s["profile"]] = (profile - tip[1]) / PROFILE_SCALE
-        k = s["kbf"].start
-        b[k] = kbf / KBF_SCALE
-        b[k + 1] = target[0] / KBF_SCALE
-        b[k + 2] = target[1] / KBF_SCALE
-        b[k + 3] = held * self._inv_volume
-        b[k + 4] = time_left
-        b[k + 5] = 1.0 if in_soil else 0.0
-        b[k + 6] = depth / PROFILE_SCALE
+        b, k = self._buf, self._k
+        b[0:4] = (q - self._mid) * self._inv_half
+        b[4:8] = qd * self._inv_vmax
+        b[8:14] = (
+            (tip[0] - R_CENTRE) / R_SCALE,
+            tip[1] / Z_SCALE,
+            heading[0],
+            heading[1],
+            tip_velocity[0] / V_SCALE,
+            tip_velocity[1] / V_SCALE,
+        )
+        b[14:k] = (profile - tip[1]) * (1.0 / PROFILE_SCALE)
+        b[k:] = (
+            kbf / KBF_SCALE,
+            target[0] / KBF_SCALE,
+            target[1] / KBF_SCALE,
+            held * self._inv_volume,
+            time_left,
+            1.0 if in_soil else 0.0,
+            depth / PROFILE_SCALE,
+        )
         np.clip(b, -BOUND, BOUND, out=b)
         return b.astype(np.float32)

@@ -10,7 +10,7 @@ batched numpy: a few microseconds instead of a few hundred. The tests check it a
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from excav_gym.planar_arm import ArmPoint, PlanarArm
 
@@ -20,8 +20,7 @@ def _rot(vx: float, vz: float, c: float, s: float) -> tuple[float, float]:
     return c * vx + s * vz, -s * vx + c * vz
 
 
-@dataclass(frozen=True, slots=True)
-class Pose:
+class Pose(NamedTuple):
     """The bucket and the arm's clearance points for one configuration.
 
     In-plane ``(r, z)``: ``tip``, ``heel``, ``tip_velocity`` (m/s, the in-plane part),

@@ -34,6 +34,10 @@ class Surface:
         if not heights.flags.c_contiguous:
             raise ValueError("Surface needs a C-contiguous heights array (it reads it live)")
         self._flat = heights.reshape(-1)  # a view that follows in-place changes
+        self._origin2 = np.array([[self.x0], [self.y0]])
+        self._hi2 = np.array([[self.nx - 1.0], [self.ny - 1.0]])
+        self._cell2 = np.array([[self.nx - 2], [self.ny - 2]])
+        self._corners = np.array([[0], [1], [self.ny], [self.ny + 1]])
 
     def __getstate__(self) -> dict:
         state = dict(self.__dict__)
@@ -56,10 +60,9 @@ class Surface:
     def height(self, x: float, y: float) -> float:
         """Height (m) at world ``(x, y)``."""
         i, j, s, t = self._cell(x, y)
-        h = self.heights
-        a, b = h[i, j], h[i, j + 1]
-        c, d = h[i + 1, j], h[i + 1, j + 1]
-        return float((1.0 - s) * ((1.0 - t) * a + t * b) + s * ((1.0 - t) * c + t * d))
+        item, k, ny = self._flat.item, i * self.ny + j, self.ny
+        a, b, c, d = item(k), item(k + 1), item(k + ny), item(k + ny + 1)
+        return (1.0 - s) * ((1.0 - t) * a + t * b) + s * ((1.0 - t) * c + t * d)
 
     def height_slope(self, x: float, y: float, dx: float, dy: float) -> tuple[float, float]:
         """Height (m) and slope along the horizontal unit direction ``(dx, dy)`` (m/m).
@@ -71,13 +74,22 @@ class Surface:
         in_x = -1e-9 <= u <= self.nx - 1 + 1e-9
         in_y = -1e-9 <= v <= self.ny - 1 + 1e-9
         i, j, s, t = self._cell(x, y)
-        h = self.heights
-        a, b = float(h[i, j]), float(h[i, j + 1])
-        c, d = float(h[i + 1, j]), float(h[i + 1, j + 1])
+        item, k, ny = self._flat.item, i * self.ny + j, self.ny
+        a, b, c, d = item(k), item(k + 1), item(k + ny), item(k + ny + 1)
         z = (1.0 - s) * ((1.0 - t) * a + t * b) + s * ((1.0 - t) * c + t * d)
         gx = ((1.0 - t) * (c - a) + t * (d - b)) * self.inv if in_x else 0.0
         gy = ((1.0 - s) * (b - a) + s * (d - c)) * self.inv if in_y else 0.0
         return z, gx * dx + gy * dy
+
+    def along(self, x0: float, y0: float, dx: float, dy: float, t: np.ndarray) -> np.ndarray:
+        """Heights (m) at the world points ``(x0 + t dx, y0 + t dy)`` for a 1-D ``t``."""
+        uv = (np.array([[x0], [y0]]) - self._origin2 + np.array([[dx], [dy]]) * t) * self.inv
+        uv = np.minimum(np.maximum(uv, 0.0), self._hi2)
+        ij = np.minimum(uv.astype(np.intp), self._cell2)
+        f = uv - ij
+        c = self._flat.take(ij[0] * self.ny + ij[1] + self._corners)
+        low = c[0] + f[1] * (c[1] - c[0])
+        return low + f[0] * (c[2] + f[1] * (c[3] - c[2]) - low)
 
     def grid_height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Heights (m) at world points ``x, y`` (arrays of one shape, any dimension): the

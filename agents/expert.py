@@ -30,11 +30,12 @@ from __future__ import annotations
 
 import math
 import time
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
-from agents.reference import JointMove, RetimedPlan, lift_action, track_action, wrap_near
+from agents.reference import PathMove, lift_action, track_action, wrap_near
 from excav_gym.envs.observation import KBF_SCALE
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
@@ -52,7 +53,14 @@ class ExpertConfig:
     along the plane) when one fails; ``speed_frac``: fastest planned joint speed as a
     fraction of ``vmax``; ``approach_frac``: the same for the approach moves; ``kp``: P
     gain (1/s); ``pre_entry``: distance (m) of the pre-entry point back along the entry
-    direction; ``lift_frac``: fastest joint speed while lifting.
+    direction; ``lift_frac``: fastest joint speed while lifting; ``exit_speed``: the
+    dig hands over to the lift where the planned tip slows below this fraction of its
+    peak speed; ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
+    (clockwise only) and over how many metres; ``clearance``: the arm clearance (m) a
+    plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
+    wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
+    digging piles soil up), else the next entry point is tried (and the plan with the
+    best margin used when none keeps it).
     """
 
     kbf_margin: float = 0.15
@@ -61,12 +69,15 @@ class ExpertConfig:
     n_starts: int = 6
     max_iter: int = 150
     entry_offsets: tuple[float, ...] = (0.0, -0.03, 0.03, -0.06)
-    speed_frac: float = 0.6
-    approach_frac: float = 0.7
+    speed_frac: float = 0.75
+    approach_frac: float = 0.9
     kp: float = 4.0
     pre_entry: float = 0.015
     lift_frac: float = 0.7
-    exit_speed: float = 0.3
+    exit_length: float = 0.01
+    ramp: float = 0.5
+    path_points: int = 600
+    clearance: tuple[float, ...] = (0.05, 0.07, 0.03, 0.005)
     lift_heading_deg: float = 115.0
     lift_turn: float = 0.04
     seed: int = 0
@@ -111,7 +122,7 @@ class PlannerExpert:
         self.phase = "lift"
         self._segments: list[tuple[str, object]] = []
         self._k = 0
-        self._plan_ref: RetimedPlan | None = None
+        self._dig: PathMove | None = None
         self._lift_dir = (0.0, 1.0)
         self._needs_plan = True
 
@@ -165,7 +176,7 @@ class PlannerExpert:
         in_soil = obs[self.slices["in_soil"]][0] > 0.5 or obs[self.slices["depth"]][0] > 0.0
         self._k = 0
         if in_soil:
-            if self._plan_ref is not None:
+            if self._dig is not None:
                 return self._resync(q)
             self._segments, self.phase, self._needs_plan = [], "lift", False
             return False
@@ -174,84 +185,97 @@ class PlannerExpert:
         d = (lat[1], -lat[0])  # the plane's horizontal direction (r growing)
         band = self._band(self._target(obs))
         x0, y0 = pose.tip_world[0], pose.tip_world[1]
-        res = None
+        best, best_margin = None, -math.inf
         for i, off in enumerate(self.cfg.entry_offsets):
             res = self._solve(x0 + off * d[0], y0 + off * d[1], band,
-                              self.cfg.seed + 7919 * self._episode_seed + i)
-            if res is not None and res.success:
+                              (self.cfg.seed + self._episode_seed + 7919 * i) % 2**31)
+            if res is None or not res.success:
+                continue
+            margin = self.clearance_margin(res)
+            if margin > best_margin:
+                best, best_margin = res, margin
+            if margin >= 0.0:
                 break
         self._needs_plan = False
-        if res is None or not res.success:
+        res = best
+        if res is None:
             self.failures += 1
-            self._segments, self.phase, self._plan_ref = [], "lift", None
+            self._segments, self.phase, self._dig = [], "lift", None
             return False
         self.last_plan = res
         self._build(q, res)
         return True
 
+    def arm_clearance(self, res) -> np.ndarray:
+        """Smallest height (m) of each arm clearance point's body (``env.poser.names``)
+        above the reference terrain along the plan's dense samples (the planner
+        constrains the bucket only, not the arm)."""
+        poser, terrain = self.env.poser, self.env.reference_terrain
+        zero = (0.0, 0.0, 0.0, 0.0)
+        pts = np.array([poser.pose(q[:4], zero).points_world for q in res.samples["q"]])
+        ground = terrain.height(pts[..., 0], pts[..., 1])
+        return np.min(pts[..., 2] - np.asarray(poser.radii) - ground, axis=0)
+
+    def clearance_margin(self, res) -> float:
+        """``min(clearance - required)`` over the arm points (>= 0: the plan is kept)."""
+        need = np.asarray(self.cfg.clearance, dtype=float)
+        got = self.arm_clearance(res)
+        if need.shape != got.shape:
+            need = np.full(got.shape, float(np.min(need)))
+        return float(np.min(got - need))
+
     def _build(self, q: np.ndarray, res) -> None:
-        q_plan0 = res.sample(np.array([0.0]))[0][0, :4]
-        shift = wrap_near(q_plan0, q, self.lower, self.upper) - q_plan0
-        ref = RetimedPlan.timed(res, self.vmax, self.cfg.speed_frac, shift)
-        q_start = q_plan0 + shift
-        q_pre = self._pre_entry(q_start, res)
         c = self.cfg
-        self._plan_ref = ref
-        t_end, self._lift_dir = self._exit(res)
-        self._segments = [
-            ("approach", JointMove.timed(q, q_pre, self.vmax, c.approach_frac)),
-            ("entry", JointMove.timed(q_pre, q_start, self.vmax, 0.5 * c.approach_frac)),
-            ("dig", ref.cut(t_end)),
-        ]
+        tq = np.linspace(0.0, res.duration, c.path_points)
+        q_plan = res.sample(tq)[0][:, :4]
+        shift = wrap_near(q_plan[0], q, self.lower, self.upper) - q_plan[0]
+        q_plan = q_plan + shift
+        q_pre = self._pre_entry(q_plan)
+        entry = PathMove.task_space(self.arm, q_pre, q_plan[0], n=6)
+        dig = PathMove.timed(np.vstack([entry[:-1], q_plan]), self.vmax, c.speed_frac,
+                             ramp_in=c.ramp, ramp_out=0.0)
+        approach = PathMove.timed(PathMove.task_space(self.arm, q, q_pre), self.vmax,
+                                  c.approach_frac, ramp_in=c.ramp, ramp_out=c.ramp)
+        self._dig = dig
+        self._lift_dir = self._exit_direction(q_plan)
+        self._segments = [("approach", approach), ("dig", dig)]
         self.phase = "approach"
 
-    def _exit(self, res) -> tuple[float, tuple[float, float]]:
-        """Where the dig hands over to the lift: the plan time (s) after which the planned
-        tip slows below ``exit_speed`` of its peak (the spline stops at its end, and a
-        bucket standing still in the soil is pushed around by the soil force), and the
-        planned tip direction there (the lift goes on along it, never turning
-        counter-clockwise and never flatter than 45 deg above horizontal)."""
-        t = np.asarray(res.samples["t"], dtype=float)
-        rz = self.arm.tip_rz(np.asarray(res.samples["q"], dtype=float)[:, :4])
-        step = np.diff(rz, axis=0)
-        speed = np.hypot(step[:, 0], step[:, 1]) / np.maximum(np.diff(t), 1e-9)
-        fast = np.nonzero(speed >= self.cfg.exit_speed * speed.max())[0]
-        k = int(fast[-1]) if len(fast) else len(step) - 1
-        d = step[k]
-        ang = math.atan2(d[1], d[0]) % (2 * math.pi)  # in [0, 2 pi)
-        # going up: (0, pi); keep it within [pi/4, 3 pi/4], turning clockwise only
-        if not 0.0 < ang < math.pi or ang > 0.75 * math.pi:
-            ang = 0.75 * math.pi
-        return float(t[k + 1]), (math.cos(ang), math.sin(ang))
+    def _exit_direction(self, q_plan: np.ndarray) -> tuple[float, float]:
+        """The planned tip direction over the plan's last ``exit_length`` m: the lift goes
+        on along it (no turn against rule 4), but never flatter than 45 deg above the
+        horizontal (turning clockwise towards up-and-back when it is)."""
+        rz = self.arm.tip_rz(q_plan)
+        d = np.linalg.norm(rz - rz[-1], axis=1)
+        far = np.nonzero(d >= self.cfg.exit_length)[0]
+        k = int(far[-1]) if len(far) else 0
+        v = rz[-1] - rz[k]
+        ang = math.atan2(v[1], v[0]) % (2 * math.pi) if np.hypot(*v) > 1e-9 else 0.5 * math.pi
+        if not 0.25 * math.pi <= ang <= 0.75 * math.pi:
+            ang = 0.75 * math.pi if not 0.25 * math.pi <= ang < math.pi else 0.25 * math.pi
+        return math.cos(ang), math.sin(ang)
 
-    def _pre_entry(self, q_start: np.ndarray, res) -> np.ndarray:
-        """Joints with the tip ``pre_entry`` m back along the plan's entry direction."""
+    def _pre_entry(self, q_plan: np.ndarray) -> np.ndarray:
+        """Joints with the tip ``pre_entry`` m back along the plan's entry direction and
+        the entry heading."""
         arm = self.arm
-        tips = res.samples["tip"]
-        q6 = res.samples["q"]
-        head = float(arm.heading_angle(q_start))
-        r0, z0 = arm.tip_rz(q_start)
-        # entry direction from the first dense samples, in the plane
-        q_a = q6[min(5, len(q6) - 1), :4]
-        r1, z1 = arm.tip_rz(q_a)
-        v = np.array([r1 - r0, z1 - z0])
-        n = float(np.hypot(*v))
-        if n < 1e-6 or len(tips) < 2:
-            v = np.array([0.0, -1.0])
-        else:
-            v /= n
-        p = np.array([r0, z0]) - self.cfg.pre_entry * v
+        q0 = q_plan[0]
+        rz = arm.tip_rz(q_plan)
+        d = np.linalg.norm(rz - rz[0], axis=1)
+        far = np.nonzero(d >= 0.005)[0]
+        v = rz[far[0]] - rz[0] if len(far) else np.array([0.0, -1.0])
+        v = v / max(float(np.hypot(*v)), 1e-9)
+        p = rz[0] - self.cfg.pre_entry * v
         try:
-            return arm.ik(p[0], p[1], head, q_start[0], True, near=q_start)
+            return arm.ik(p[0], p[1], float(arm.heading_angle(q0)), q0[0], True, near=q0)
         except ValueError:
-            return q_start
+            return q0
 
     def _resync(self, q: np.ndarray) -> bool:
-        ref = self._plan_ref
-        qs = ref.samples(400)
-        i = int(np.argmin(np.sum((qs - q) ** 2, axis=1)))
-        t0 = i / 399 * ref.duration
-        self._segments = [("dig", _Offset(ref, t0))]
+        """Continue the current dig from its path point closest to ``q``."""
+        dig = self._dig
+        i = min(dig.nearest(q), len(dig.qs) - 2)
+        self._segments = [("dig", dig.from_index(i, self.vmax, self.cfg.speed_frac, 0.2))]
         self.phase = "dig"
         self._needs_plan = False
         return True
@@ -262,7 +286,8 @@ class PlannerExpert:
         obs = np.asarray(obs, dtype=float).reshape(-1)
         if new_episode or obs[self.slices["time_left"]][0] >= 1.0:
             self.reset()
-            self._episode_seed += 1
+            # planner seed from the first observation: reproducible per env seed
+            self._episode_seed = zlib.crc32(np.asarray(obs, dtype=np.float32).tobytes())
         if self._needs_plan:
             self.replan(obs)
         q = self._joints()
@@ -300,21 +325,6 @@ class PlannerExpert:
                 )
             return self.act(obs[0], start)[None, :], state
         return self.act(obs, start), state
-
-
-@dataclass(frozen=True)
-class _Offset:
-    """A reference started ``t0`` s into ``ref``."""
-
-    ref: object
-    t0: float
-
-    @property
-    def duration(self) -> float:
-        return max(self.ref.duration - self.t0, 0.0)
-
-    def at(self, t: float):
-        return self.ref.at(t + self.t0)
 
 
 def run_episode(env, expert: PlannerExpert, seed: int | None = None, record: bool = False):

@@ -1,35 +1,28 @@
 """Joint reference trajectories the planner expert tracks (pure numpy, no env, no planner).
 
-A :class:`Reference` answers ``at(t) -> (q, qd)`` for the four active joints over
-``[0, duration]`` (held at the end point afterwards). Two kinds:
-
-* :class:`JointMove` - a smooth point-to-point move in joint space (cubic "smoothstep"
-  profile: zero velocity at both ends), timed so that no joint exceeds ``frac * vmax``.
-* :class:`RetimedPlan` - a planner trajectory (``PlanResult.sample``) played back
-  uniformly faster or slower, so that its fastest joint runs at ``frac * vmax``. Uniform
-  retiming leaves the tip path, and so every rule and ``K_bf``, unchanged.
+A reference answers ``at(t) -> (q, qd)`` for the four active joints over
+``[0, duration]`` (held at its end point afterwards). :class:`PathMove` plays a joint
+path (piecewise linear through dense points) with a time law that keeps the fastest
+joint at ``frac * vmax`` while cruising, with smooth cosine ramps where it starts or
+stops. Re-timing a planned path this way leaves the tip path, and so every rule (they
+are geometric: translation *direction*, heading) and ``K_bf``, unchanged, while it cuts
+the spline's slow stretches; :meth:`PathMove.task_space` builds straight tip lines by
+closed-form IK.
 
 :func:`track_action` turns a reference sample and the measured joints into a normalised
 environment action: feed-forward velocity plus a proportional correction, divided by
 ``vmax`` and clipped into ``[-1, 1]``. :func:`lift_action` is the resolved-rate
-controller that raises the tip while holding the heading.
+controller that raises the tip while turning (or holding) the heading.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numpy as np
 
 TWO_PI = 2.0 * math.pi
-
-
-class Reference(Protocol):
-    duration: float
-
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]: ...
 
 
 def wrap_near(q: np.ndarray, ref: np.ndarray, lower, upper) -> np.ndarray:
@@ -47,70 +40,117 @@ def wrap_near(q: np.ndarray, ref: np.ndarray, lower, upper) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class JointMove:
-    """Smoothstep move ``q0 -> q1`` (rad) lasting ``duration`` s."""
+class TimeLaw:
+    """Path parameter ``s(t)`` covering ``length`` at cruise speed ``speed`` with cosine
+    ramps of ``ramp_in``/``ramp_out`` s (0: start/end at cruise speed)."""
 
-    q0: np.ndarray
-    q1: np.ndarray
-    duration: float
-
-    @classmethod
-    def timed(cls, q0, q1, vmax, frac: float = 0.6, min_duration: float = 0.3) -> JointMove:
-        """The move with the peak joint speed (1.5x the mean of a smoothstep) at
-        ``frac * vmax``."""
-        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
-        span = np.max(np.abs(q1 - q0) / (frac * np.asarray(vmax, dtype=float)))
-        return cls(q0, q1, max(1.5 * float(span), min_duration))
-
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        T = self.duration
-        s = min(max(t / T, 0.0), 1.0)
-        d = self.q1 - self.q0
-        return self.q0 + d * (3 * s * s - 2 * s**3), d * (6 * s - 6 * s * s) / T
-
-
-@dataclass(frozen=True)
-class RetimedPlan:
-    """A planner trajectory played ``speedup`` times faster (``t_plan = speedup * t``).
-
-    ``sample(t_plan) -> (q6, qd6, qdd6)`` is ``PlanResult.sample``; ``shift`` (4,) is
-    added to the active joints (multiples of 2 pi, to match the robot's wrapping).
-    """
-
-    sample: object
-    plan_duration: float
-    speedup: float
-    shift: np.ndarray
-    end: float | None = None
+    length: float
+    speed: float
+    ramp_in: float
+    ramp_out: float
+    cruise: float
 
     @classmethod
-    def timed(cls, result, vmax, frac: float = 0.7, shift=None, n: int = 400) -> RetimedPlan:
-        t = np.linspace(0.0, result.duration, n)
-        _, qd, _ = result.sample(t)
-        peak = float(np.max(np.abs(qd[:, :4]) / np.asarray(vmax, dtype=float)))
-        speedup = frac / max(peak, 1e-6)
-        shift = np.zeros(4) if shift is None else np.asarray(shift, dtype=float)
-        return cls(result.sample, float(result.duration), speedup, shift)
-
-    def cut(self, end: float) -> RetimedPlan:
-        """The same playback ending at plan time ``end`` (s) instead of the plan's end."""
-        return RetimedPlan(self.sample, self.plan_duration, self.speedup, self.shift, end)
+    def make(cls, length: float, speed: float, ramp_in: float, ramp_out: float) -> TimeLaw:
+        need = 0.5 * speed * (ramp_in + ramp_out)
+        if length < need and need > 0:  # too short to reach cruise speed: shorter ramps
+            f = length / need
+            ramp_in, ramp_out = ramp_in * f, ramp_out * f
+            return cls(length, speed, ramp_in, ramp_out, 0.0)
+        return cls(length, speed, ramp_in, ramp_out, (length - need) / speed)
 
     @property
     def duration(self) -> float:
-        end = self.plan_duration if self.end is None else self.end
-        return end / self.speedup
+        return self.ramp_in + self.cruise + self.ramp_out
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """``(s, ds/dt)`` at time ``t``."""
+        V, a, c, b = self.speed, self.ramp_in, self.cruise, self.ramp_out
+        if t <= 0.0:
+            return 0.0, (V if a == 0 else 0.0)
+        if t < a:
+            w = math.pi * t / a
+            return 0.5 * V * (t - a / math.pi * math.sin(w)), 0.5 * V * (1 - math.cos(w))
+        s = 0.5 * V * a
+        if t < a + c:
+            return s + V * (t - a), V
+        s += V * c
+        u = t - a - c
+        if u < b:
+            w = math.pi * u / b
+            return s + 0.5 * V * (u + b / math.pi * math.sin(w)), 0.5 * V * (1 + math.cos(w))
+        return self.length, (V if b == 0 else 0.0)
+
+
+@dataclass(frozen=True)
+class PathMove:
+    """A joint path ``qs [k, 4]`` (piecewise linear), arc parameter ``s`` in "seconds at
+    full speed" (max over joints of ``|dq| / vmax``), played by ``law``."""
+
+    qs: np.ndarray
+    s: np.ndarray
+    law: TimeLaw
+
+    @classmethod
+    def timed(cls, qs, vmax, frac: float = 0.6, ramp_in: float = 0.5, ramp_out: float = 0.5,
+              ) -> PathMove:
+        qs = np.asarray(qs, dtype=float)
+        step = np.max(np.abs(np.diff(qs, axis=0)) / np.asarray(vmax, dtype=float), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(step)])
+        return cls(qs, s, TimeLaw.make(float(s[-1]), frac, ramp_in, ramp_out))
+
+    @classmethod
+    def task_space(cls, arm, q0, q1, n: int = 24) -> np.ndarray:
+        """Joint points ``[n, 4]``: the tip on the straight line and the heading angle
+        interpolated linearly from ``q0`` to ``q1`` (closed-form IK; joint interpolation
+        where the IK fails or jumps branch)."""
+        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+        p0, p1 = arm.tip_rz(q0), arm.tip_rz(q1)
+        h0, h1 = float(arm.heading_angle(q0)), float(arm.heading_angle(q1))
+        qs, near = [q0], q0
+        for f in np.linspace(0.0, 1.0, n)[1:-1]:
+            p = p0 + f * (p1 - p0)
+            try:
+                qk = arm.ik(p[0], p[1], h0 + f * (h1 - h0), q0[0] + f * (q1[0] - q0[0]),
+                            True, near=near)
+            except ValueError:
+                qk = q0 + f * (q1 - q0)
+            if np.max(np.abs(qk - near)) > 0.5:
+                qk = q0 + f * (q1 - q0)
+            qs.append(qk)
+            near = qk
+        qs.append(q1)
+        return np.array(qs)
+
+    @property
+    def duration(self) -> float:
+        return self.law.duration
+
+    def point(self, sv: float) -> tuple[np.ndarray, np.ndarray]:
+        """Joints at arc parameter ``sv`` and ``dq/ds``."""
+        s = self.s
+        if s[-1] <= 0:
+            return self.qs[-1].copy(), np.zeros(self.qs.shape[1])
+        i = int(np.clip(np.searchsorted(s, sv, side="right") - 1, 0, len(s) - 2))
+        ds = s[i + 1] - s[i]
+        dq = self.qs[i + 1] - self.qs[i]
+        if ds <= 0:
+            return self.qs[i + 1].copy(), np.zeros_like(dq)
+        f = min(max((sv - s[i]) / ds, 0.0), 1.0)
+        return self.qs[i] + f * dq, dq / ds
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        tp = min(max(t * self.speedup, 0.0), self.plan_duration)
-        q, qd, _ = self.sample(np.array([tp]))
-        v = qd[0, :4] * self.speedup if tp < self.plan_duration else np.zeros(4)
-        return q[0, :4] + self.shift, v
+        sv, sd = self.law(t)
+        q, dq = self.point(sv)
+        return q, dq * sd
 
-    def samples(self, n: int = 200) -> np.ndarray:
-        """Active joints ``[n, 4]`` along the whole plan (shift applied)."""
-        q, _, _ = self.sample(np.linspace(0.0, self.plan_duration, n))
-        return q[:, :4] + self.shift
+    def nearest(self, q: np.ndarray) -> int:
+        """Index of the path point closest to ``q``."""
+        return int(np.argmin(np.sum((self.qs - np.asarray(q, dtype=float)) ** 2, axis=1)))
+
+    def from_index(self, i: int, vmax, frac: float, ramp_in: float = 0.3) -> PathMove:
+        """The rest of the path from point ``i`` (the same end ramp)."""
+        return PathMove.timed(self.qs[i:], vmax, frac, ramp_in, self.law.ramp_out)
 
 
 def track_action(q_ref, qd_ref, q, vmax, kp: float) -> np.ndarray:
@@ -121,10 +161,10 @@ def track_action(q_ref, qd_ref, q, vmax, kp: float) -> np.ndarray:
 
 def lift_action(arm, q, vmax, direction=(0.0, 1.0), heading_rate: float = 0.0,
                 frac: float = 0.6) -> np.ndarray:
-    """Joint velocities that move the tip along the in-plane ``direction`` (unit, r/z)
-    with the heading angle changing at ``heading_rate`` (rad/s, relative to the tip
-    speed scale), scaled so the fastest joint runs at ``frac * vmax``; normalised by
-    ``vmax``. The swing is held."""
+    """Joint velocities that move the tip along the in-plane unit ``direction`` (r, z)
+    while the heading angle changes by ``heading_rate`` rad per metre of tip travel,
+    scaled so the fastest joint runs at ``frac * vmax``; normalised by ``vmax``. The
+    swing is held."""
     q = np.asarray(q, dtype=float)
     _, jac = arm.point_rz_jacobian(q, arm.tip)  # [2, 4]; heading angle = off - (q2+q3+q4)
     a = np.vstack([jac[:, 1:], -np.ones((1, 3))])

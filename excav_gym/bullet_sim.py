@@ -171,9 +171,10 @@ class Camera:
 class BulletSim:
     """One PyBullet world with the UR5 + bucket and a heightfield terrain.
 
-    ``robot`` gives the URDF's bucket, the fixed wrist values and the force limits come
-    from the URDF. ``grid`` fixes the heightfield. ``gui=True`` opens the PyBullet GUI
-    (never in tests). ``solver_iterations`` sets ``numSolverIterations``.
+    ``robot`` gives the bucket (hence the URDF) and the fixed wrist values; the active
+    joints' effort limits come from the URDF, the fixed wrists are held by a 500 N m
+    servo (they model locked joints). ``grid`` fixes the heightfield. ``gui=True`` opens
+    the PyBullet GUI (never in tests). ``solver_iterations`` sets ``numSolverIterations``.
     """
 
     def __init__(
@@ -382,41 +383,49 @@ class BulletSim:
             raise ValueError(f"unknown link {name!r}; links: {sorted(self._link_names.values())}")
         return np.array(self.client.getLinkState(self.robot_id, idx, computeForwardKinematics=1)[4])
 
-    def links_near_terrain(
-        self, heights: Any | None = None, margin: float = 0.0
-    ) -> tuple[int, ...]:
-        """Indices of the arm links (bucket excluded) whose bounding box reaches below the
-        highest terrain node under it plus ``margin`` (m): the only ones that can touch.
-
-        ``heights [nx, ny]`` (default: the heightfield's) is the terrain to test against,
-        e.g. soil heights not yet written into the heightfield.
-        """
+    def link_boxes(self, links=None) -> dict[int, tuple]:
+        """Grid index boxes under the bounding boxes of ``links`` (default: every arm link
+        but the bucket): ``{link: (i0, i1, j0, j1, z_min)}``, half-open, clipped to the
+        grid, with the bounding box's lowest ``z`` (m)."""
         if self._client is None:
             raise RuntimeError("the PyBullet client is closed")
-        h = self._terrain if heights is None else heights
         g = self.grid
         x0, y0 = g.origin
         inv = 1.0 / g.resolution
         nx, ny = g.shape
         aabb, rid = self._aabb_fn, self.robot_id
-        near = []
-        for k in self._contact_links:
+        out = {}
+        for k in self._contact_links if links is None else links:
             (ax, ay, az), (bx, by, _) = aabb(rid, k)
             i0 = max(math.floor((ax - x0) * inv), 0)
             i1 = min(math.ceil((bx - x0) * inv) + 1, nx)
             j0 = max(math.floor((ay - y0) * inv), 0)
             j1 = min(math.ceil((by - y0) * inv) + 1, ny)
-            if i0 < i1 and j0 < j1 and az <= float(h[i0:i1, j0:j1].max()) + margin:
-                near.append(k)
-        return tuple(near)
+            out[k] = (i0, i1, j0, j1, az)
+        return out
 
-    def arm_terrain_contacts(
-        self, margin: float = 0.0, links: tuple[int, ...] | None = None
-    ) -> tuple[str, ...]:
+    def links_near_terrain(
+        self, heights: Any | None = None, margin: float = 0.0
+    ) -> dict[int, tuple[int, int, int, int]]:
+        """The arm links (bucket excluded) whose bounding box reaches below the highest
+        terrain node under it plus ``margin`` (m), the only ones that can touch, with the
+        grid boxes under them: ``{link: (i0, i1, j0, j1)}``.
+
+        ``heights [nx, ny]`` (default: the heightfield's) is the terrain to test against,
+        e.g. soil heights not yet written into the heightfield.
+        """
+        h = self._terrain if heights is None else heights
+        near = {}
+        for k, (i0, i1, j0, j1, z) in self.link_boxes().items():
+            if i0 < i1 and j0 < j1 and z <= float(h[i0:i1, j0:j1].max()) + margin:
+                near[k] = (i0, i1, j0, j1)
+        return near
+
+    def arm_terrain_contacts(self, margin: float = 0.0, links=None) -> tuple[str, ...]:
         """Names (sorted) of the arm links other than the bucket and its frames that touch
         the heightfield (closer than ``margin`` m), by PyBullet closest-point queries.
 
-        ``links`` restricts the query (default: :meth:`links_near_terrain`).
+        ``links`` (link indices) restricts the query (default: :meth:`links_near_terrain`).
         """
         c, rid, tid = self.client, self.robot_id, self.terrain_id
         if links is None:

@@ -8,6 +8,7 @@ more function here.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -35,12 +36,28 @@ def total_time(ev) -> tuple[float, np.ndarray]:
     return f, g
 
 
-OBJECTIVES: dict[str, Callable] = {"length": joint_length, "time": total_time}
-"""Objective name -> function; the command line's ``--objective`` choices."""
+@dataclass(frozen=True)
+class Objective:
+    """An objective and how the solver should treat it.
 
-OBJECTIVE_SCALE: dict[str, float] = {"length": 1.0, "time": 0.05}
-"""Scale that makes each objective O(1) for the optimizer."""
+    ``scale`` makes the value O(1) for SLSQP; ``trust_region``: plain SLSQP diverges on
+    it (the linear time objective collapses every interval at once), so it runs inside
+    the box trust region; ``aggregate_limits``: joint velocity/acceleration limits enter
+    as one smooth (KS) constraint per joint and sign instead of one per sample (faster,
+    but too blunt when those limits are the active ones, as for minimum time).
+    """
 
-NEEDS_TRUST_REGION: dict[str, bool] = {"length": False, "time": True}
-"""Objectives whose plain SLSQP runs diverge (the linear time objective collapses every
-interval at once) go straight to the trust-region loop."""
+    fn: Callable
+    scale: float = 1.0
+    trust_region: bool = False
+    aggregate_limits: bool = True
+
+    def __call__(self, ev) -> tuple[float, np.ndarray]:
+        return self.fn(ev)
+
+
+OBJECTIVES: dict[str, Objective] = {
+    "length": Objective(joint_length, scale=1.0),
+    "time": Objective(total_time, scale=0.05, trust_region=True, aggregate_limits=False),
+}
+"""Objective name -> :class:`Objective`; the command line's ``--objective`` choices."""

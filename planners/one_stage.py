@@ -21,7 +21,6 @@ from excav_gym.plane import DigPlane
 from excav_gym.robot_model import urdf_path
 from planners.check import DENSE_SAMPLES, DenseCheck, check_samples
 from planners.initial import initial_guess
-from planners import objectives
 from planners.objectives import OBJECTIVES
 from planners.problem import Layout, Problem, Setting
 from planners.request import PlanRequest
@@ -87,6 +86,7 @@ def make_setting(req: PlanRequest) -> Setting:
         q_lower=np.asarray(req.robot.position_lower[1:]),
         q_upper=np.asarray(req.robot.position_upper[1:]),
         n_slices=req.n_slices,
+        aggregate_limits=OBJECTIVES[req.objective].aggregate_limits,
     )
 
 
@@ -150,7 +150,7 @@ def optimise(
     """
     prob = Problem(layout, setting, per_segment)
     name = req.objective if objective is None else objective
-    scale = objectives.OBJECTIVE_SCALE.get(name, 1.0)
+    scale = OBJECTIVES[name].scale if name in OBJECTIVES else 1.0
 
     def fun(x):
         if name == "none":
@@ -216,12 +216,12 @@ def _slsqp_log_dt(fun, cons, x0, bounds, layout: Layout, maxiter: int):
     return to_x(res.x), int(res.nit), bool(res.success), str(res.message)
 
 
-def _slsqp(fun, x0, bounds, cons, maxiter):
+def _slsqp(fun, x0, bounds, cons, maxiter, callback=None):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return minimize(
             fun, x0, jac=True, method="SLSQP", bounds=[tuple(b) for b in bounds],
-            constraints=cons, options={"maxiter": maxiter, "ftol": 1e-7},
+            constraints=cons, options={"maxiter": maxiter, "ftol": 1e-7}, callback=callback,
         )
 
 
@@ -252,10 +252,20 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
         fixed = dl == du
         box[layout.n_q :, 0] = np.where(fixed, dl, np.maximum(dl, d / (1 + radius)))
         box[layout.n_q :, 1] = np.where(fixed, du, np.minimum(du, d * (1 + radius)))
-        res = _slsqp(fun, x, box, cons, 30)
+        best: list = [None, np.inf]  # the best feasible iterate SLSQP passes through
+
+        def track(xk, best=best):
+            if _violation(prob, cons, xk) <= 1e-6:
+                fk = fun(xk)[0]
+                if fk < best[1]:
+                    best[0], best[1] = np.array(xk, dtype=float), fk
+
+        res = _slsqp(fun, x, box, cons, 30, callback=track)
         iters += max(int(res.nit), 1)
         xn = np.asarray(res.x, dtype=float)
         fn, vn = fun(xn)[0], _violation(prob, cons, xn)
+        if vn > 1e-6 and best[0] is not None:
+            xn, fn, vn = best[0], best[1], 0.0
         feasible_step = vn <= 1e-6 and (vx > 1e-6 or fn < fx - 1e-9)
         if feasible_step or (vx > 1e-6 and vn < vx):
             dq = np.max(np.abs(xn - x)[: layout.n_q])
@@ -287,7 +297,7 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
     # plain SLSQP is fast when it converges; if it leaves the feasible set, redo the
     # objective phase inside the trust region from the same feasible point
     name = req.objective if kw.get("objective") is None else kw["objective"]
-    plain = not objectives.NEEDS_TRUST_REGION.get(name, False)
+    plain = not OBJECTIVES[name].trust_region
     x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, trust=not plain, **kw)
     it += it0
     chk = _check_x(checker, req, layout, x)
@@ -389,10 +399,13 @@ def result_from(
     )
 
 
-def infeasible_message(attempts: list[Attempt], errors: list[str]) -> str:
+def infeasible_message(attempts: list[Attempt], errors: list[str], kbf=None) -> str:
     """Name the constraint that could not be met (from the closest attempt)."""
     if not attempts:
-        return f"no initial trajectory: {errors[-1] if errors else 'unknown'}"
+        return (
+            f"constraint 'kbf' could not be met: no initial scoop reaches K_bf={kbf} "
+            f"within the joint limits ({errors[-1] if errors else 'unknown'})"
+        )
     best = min(attempts, key=lambda a: a.check.max_violation)
     name, v = best.check.worst()
     return (
@@ -427,7 +440,7 @@ def plan(req: PlanRequest) -> PlanResult:
         status, msg = "success", f"feasible plan found ({len(feasible)}/{len(attempts)} starts)"
     else:
         best = min(attempts, key=lambda a: a.check.max_violation) if attempts else None
-        status, msg = "infeasible", infeasible_message(attempts, errors)
+        status, msg = "infeasible", infeasible_message(attempts, errors, req.kbf)
     if best is None:
         return PlanResult(
             status=status, message=msg, method="one-stage", objective=req.objective,

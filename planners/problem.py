@@ -77,6 +77,7 @@ class Setting:
     kbf_margin: float = 0.02
     limit_margin: float = 0.97
     aggregate_rules: bool = False
+    aggregate_limits: bool = True
 
     @property
     def swing(self) -> float:
@@ -217,18 +218,17 @@ class Evaluation:
         cs, js = [], []
         for val, der, cap in ((v, v_x, vm), (a, a_x, am)):
             for sign in (1.0, -1.0):
-                for jn in range(NJ):
-                    c, j = ks_min(1 - sign * val[:, jn] / cap, -sign * der[:, jn] / cap)
-                    cs.append(c)
-                    js.append(j)
+                c = (1 - sign * val / cap).T  # [3, m]
+                j = (-sign * der / cap).transpose(1, 0, 2)  # [3, m, nx]
+                if self.s.aggregate_limits:
+                    for jn in range(NJ):
+                        ck, jk = ks_min(c[jn], j[jn])
+                        cs.append(ck)
+                        js.append(jk)
+                else:
+                    cs.append(c.ravel())
+                    js.append(j.reshape(-1, self.layout.nx))
         return np.concatenate(cs), np.concatenate(js)
-
-    def position_constraints(self) -> tuple[np.ndarray, np.ndarray]:
-        """Sampled joint positions inside the limits (rad)."""
-        lo, hi = self.s.q_lower, self.s.q_upper
-        c = np.concatenate([(self.q - lo).ravel(), (hi - self.q).ravel()])
-        j = np.concatenate([self.q_x.reshape(-1, self.layout.nx), -self.q_x.reshape(-1, self.layout.nx)])
-        return c, j
 
     def clearance_constraints(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm points above the terrain by their radius (scaled: 10 per m)."""
@@ -247,7 +247,7 @@ class Evaluation:
             js.append(j)
         return np.concatenate(cs), np.concatenate(js)
 
-    GROUPS = ("rules", "kbf", "start", "limits", "positions", "clearance")
+    GROUPS = ("rules", "kbf", "start", "limits", "clearance")
 
     def constraints(self) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         return {

@@ -96,7 +96,10 @@ def test_arm_terrain_contacts(sim):
     names = sim.arm_terrain_contacts()
     assert names and "bucket" not in names
     assert set(names) <= {"forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link", "ee_link"}
-    assert sim.links_near_terrain(np.full(sim.grid.shape, -1.0)) == ()
+    assert sim.links_near_terrain(np.full(sim.grid.shape, -1.0)) == {}
+    near = sim.links_near_terrain()
+    assert 3 in near  # link 3 is wrist_1_link, 20 cm deep
+    assert all(len(box) == 4 for box in near.values())
 
 
 def test_pickle_rebuilds_the_world(sim):

@@ -23,9 +23,9 @@ from excav_gym.rules import (
     DigSamples,
     evaluate_rules,
     forward_translations,
+    path_samples,
     path_translation_matrix,
     path_translations,
-    path_samples,
     rule_summary,
 )
 

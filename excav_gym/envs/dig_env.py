@@ -221,24 +221,29 @@ class UR5DigEnv(gym.Env):
             else (min(b[0], box[0]), max(b[1], box[1]), min(b[2], box[2]), max(b[3], box[3]))
         )
 
-    def _sync_heightfield(self, force: bool = False) -> None:
+    def _sync_heightfield(self, force: bool = False, boxes=None) -> None:
         """Rewrite the PyBullet heightfield from the soil heights when they changed by
-        more than ``sync_tol`` since the last write (any change when ``force``).
+        more than ``sync_tol`` since the last write (any change when ``force``), looking
+        only inside the grid ``boxes`` ``(i0, i1, j0, j1)`` when given.
 
         Rewriting costs milliseconds, and the heightfield only serves arm-contact
         queries, ray queries and rendering (the bucket-soil contact is the soil model),
-        so it is written lazily, right before one of those needs it."""
+        so it is written lazily, right before one of those needs it; for a contact query
+        only when the soil changed under the links being queried."""
         b = self._hf_box
         if b is None:
             return
-        i0, i1, j0, j1 = b
-        new = self.soil.heights
-        diff = float(np.max(np.abs(new[i0:i1, j0:j1] - self._hf_heights[i0:i1, j0:j1])))
+        new, old = self.soil.heights, self._hf_heights
+        diff = 0.0
+        for i0, i1, j0, j1 in [b] if boxes is None else boxes:
+            i0, i1, j0, j1 = max(i0, b[0]), min(i1, b[1]), max(j0, b[2]), min(j1, b[3])
+            if i0 < i1 and j0 < j1:
+                diff = max(diff, float(np.max(np.abs(new[i0:i1, j0:j1] - old[i0:i1, j0:j1]))))
         if diff > (0.0 if force else self.cfg.sync_tol):
             self.sim.set_terrain(new)
-            self._hf_heights[...] = new
+            old[...] = new
             self._hf_box = None
-        elif diff == 0.0:
+        elif diff == 0.0 and boxes is None:
             self._hf_box = None
 
     def _total_volume(self) -> float:
@@ -254,8 +259,8 @@ class UR5DigEnv(gym.Env):
         near = self.sim.links_near_terrain(self.soil.heights)
         if not near:
             return ()
-        self._sync_heightfield()
-        return self.sim.arm_terrain_contacts(links=near)
+        self._sync_heightfield(boxes=list(near.values()))
+        return self.sim.arm_terrain_contacts(links=tuple(near))
 
     def _horizon(self) -> int:
         spec = self.spec

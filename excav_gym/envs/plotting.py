@@ -1,4 +1,5 @@
-"""Cross-section figure of an episode (matplotlib, headless ``Agg``).
+"""Cross-section figure of an episode (matplotlib ``Figure`` + Agg canvas: no pyplot
+state, works headless).
 
 Terrain before and after along the digging plane, the bucket-tip path coloured by time,
 heading arrows, and the K_bf / held-soil / cost traces underneath.
@@ -13,17 +14,15 @@ from excav_gym.envs.record import EpisodeRecord
 
 def plot_episode(record: EpisodeRecord, path: str | Path, arrows: int = 12) -> Path:
     """Write the episode figure to ``path`` (format from the suffix); returns the path."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
     import numpy as np
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig, (ax, ax2) = plt.subplots(
-        2, 1, figsize=(8, 6.5), gridspec_kw={"height_ratios": [3, 1.2]}, constrained_layout=True
-    )
+    fig = Figure(figsize=(8, 6.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax, ax2 = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 1.2]})
     ax.fill_between(
         record.r, record.before, record.before.min() - 0.05, color="0.85", label="terrain before"
     )
@@ -68,5 +67,4 @@ def plot_episode(record: EpisodeRecord, path: str | Path, arrows: int = 12) -> P
     ax2.set_xlabel("step")
     ax2.legend(loc="upper left", fontsize=8)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path

@@ -5,16 +5,21 @@ because it needs what the observation does not hold: the reference terrain
 (``env.reference_terrain``), the joint state (``env.sim.joint_states()``) and the
 kinematics (``env.arm``, ``env.poser``). The target band is read from the observation.
 
-An episode is three phases, each a joint reference tracked by
+An episode is three phases. The first two are joint paths tracked by
 :func:`~agents.reference.track_action` (feed-forward velocity + P on the position
 error, divided by ``vmax`` and clipped to ``[-1, 1]``):
 
-1. **approach** - from the reset pose (bucket a few cm above the soil) to a pre-entry
-   pose ``pre_entry`` m back along the plan's entry direction with the entry heading,
-   then a short straight-in move to the plan's first configuration (tip on the surface);
-2. **dig** - the planned trajectory, retimed so its fastest joint runs at
-   ``speed_frac * vmax`` (uniform retiming keeps the path, the rules and ``K_bf``);
-3. **lift** - resolved-rate control: tip straight up, heading held, until the
+1. **approach** - from the reset pose (bucket a few cm above the soil), the tip on a
+   straight line to a pre-entry pose ``pre_entry`` m back along the plan's entry
+   direction, already at the entry heading; it stops there, above the soil;
+2. **dig** - straight in to the plan's first configuration (tip on the surface) and on
+   along the planned path, re-timed so the fastest joint cruises at ``speed_frac *
+   vmax`` (re-timing keeps the path, so the rules and ``K_bf``; it removes the spline's
+   slow stretches). It does not stop at the plan's end: a bucket standing still with
+   its heel in the soil is thrown about by the soil force (the model's resistance does
+   not fade with speed);
+3. **lift** - resolved-rate control: the tip goes on along the plan's exit direction
+   while the heading turns clockwise to ``lift_heading_deg`` and holds, until the
    environment sees the bucket leave the soil and ends the episode.
 
 The planner is asked for ``K_bf`` inside the target band shrunk by ``kbf_margin`` on
@@ -40,7 +45,7 @@ from excav_gym.envs.observation import KBF_SCALE
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
 
-PHASES = ("approach", "entry", "dig", "lift")
+PHASES = ("approach", "dig", "lift")
 
 
 @dataclass(frozen=True)
@@ -49,13 +54,15 @@ class ExpertConfig:
 
     ``kbf_margin``: the planned band is the target shrunk by this much on each side (at
     least ``min_band`` wide); ``objective``/``n_starts``/``max_iter``: planner options;
-    ``retries``: extra plans tried (other seeds and entry points ``entry_offsets`` m
-    along the plane) when one fails; ``speed_frac``: fastest planned joint speed as a
-    fraction of ``vmax``; ``approach_frac``: the same for the approach moves; ``kp``: P
+    ``entry_offsets``: entry points (m along the plane from the tip) tried in turn, each
+    with its own planner seed, until a plan keeps the arm clearance; ``speed_frac``:
+    cruise speed of the fastest joint along the plan, as a fraction of ``vmax``;
+    ``approach_frac``: the same for the approach; ``ramp``: cosine speed ramp (s) where
+    a move starts or stops; ``path_points``: samples of the planned path; ``kp``: P
     gain (1/s); ``pre_entry``: distance (m) of the pre-entry point back along the entry
-    direction; ``lift_frac``: fastest joint speed while lifting; ``exit_speed``: the
-    dig hands over to the lift where the planned tip slows below this fraction of its
-    peak speed; ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
+    direction; ``lift_frac``: fastest joint speed while lifting; ``exit_length``: the
+    exit direction is the tip's over the plan's last this many metres;
+    ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
     (clockwise only) and over how many metres; ``clearance``: the arm clearance (m) a
     plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
     wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
@@ -251,8 +258,10 @@ class PlannerExpert:
         k = int(far[-1]) if len(far) else 0
         v = rz[-1] - rz[k]
         ang = math.atan2(v[1], v[0]) % (2 * math.pi) if np.hypot(*v) > 1e-9 else 0.5 * math.pi
-        if not 0.25 * math.pi <= ang <= 0.75 * math.pi:
-            ang = 0.75 * math.pi if not 0.25 * math.pi <= ang < math.pi else 0.25 * math.pi
+        if 0.75 * math.pi < ang <= 1.5 * math.pi:  # back or down-back: turn clockwise
+            ang = 0.75 * math.pi
+        elif not 0.25 * math.pi <= ang <= 0.75 * math.pi:  # forward or down-forward
+            ang = 0.25 * math.pi
         return math.cos(ang), math.sin(ang)
 
     def _pre_entry(self, q_plan: np.ndarray) -> np.ndarray:
@@ -349,4 +358,3 @@ def run_episode(env, expert: PlannerExpert, seed: int | None = None, record: boo
 
 
 __all__ = ["PHASES", "ExpertConfig", "PlannerExpert", "run_episode"]
-_ = math

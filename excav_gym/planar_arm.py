@@ -198,33 +198,52 @@ class PlanarArm:
         """Active joints placing the tip at in-plane ``(r, z)`` with heading angle ``heading``.
 
         Closed form; ``elbow_up`` picks the branch. Each angle is shifted by a multiple of
-        2 pi to lie closest to ``near`` (default: the middle of its limits) within the limits. Raises ``ValueError`` naming the target when it is out of reach or no
+        2 pi to lie closest to ``near`` (default: the middle of its limits) within the
+        limits. Raises ``ValueError`` naming the target when it is out of reach or no
         wrapping fits the limits.
         """
-        q234 = self.heading_offset - heading
-        j2 = self._xz(self.j2)
-        tip_c = self._xz(self.tip.c)
-        j4 = np.array([r, z]) - _rot_xz(tip_c, np.asarray(q234))
-        a2, a3 = self._xz(self.a2), self._xz(self.a3)
-        l2, l3 = float(np.hypot(*a2)), float(np.hypot(*a3))
-        d = j4 - j2
-        rho = float(np.hypot(*d))
-        cos_b = (rho**2 - l2**2 - l3**2) / (2 * l2 * l3)
-        if not -1.0 <= cos_b <= 1.0:
+        q3, rho = self.ik_closed_form(np.array([r, z]), np.asarray(heading, float), elbow_up)
+        lo, hi = self.wrist_reach
+        if not lo <= float(rho) <= hi:
             raise ValueError(
                 f"IK target (r={r:.4f}, z={z:.4f}, heading={heading:.4f} rad) is out of reach: "
-                f"wrist distance {rho:.4f} m, allowed [{abs(l2 - l3):.4f}, {l2 + l3:.4f}] m"
+                f"wrist distance {float(rho):.4f} m, allowed [{lo:.4f}, {hi:.4f}] m"
             )
-        alpha2 = np.arctan2(a2[1], a2[0])
-        alpha3 = np.arctan2(a3[1], a3[0])
-        # beta: relative angle of link 3 w.r.t. link 2 in the standard (ccw) sense.
-        beta = np.arccos(cos_b) * (-1.0 if elbow_up else 1.0)
-        gamma2 = np.arctan2(d[1], d[0]) - np.arctan2(l3 * np.sin(beta), l2 + l3 * np.cos(beta))
-        q2 = alpha2 - gamma2
-        q3 = (alpha3 - alpha2) - beta
-        q4 = q234 - q2 - q3
+        q2, q3, q4 = (float(v) for v in q3)
         q = np.array([swing, q2, q3, q4], dtype=float)
         return self._wrap_into_limits(q, (r, z, heading), near)
+
+    def ik_closed_form(
+        self, rz: np.ndarray, heading: np.ndarray, elbow_up: bool = True
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Vectorised closed-form IK core: boom, stick, bucket ``[..., 3]`` (not wrapped)
+        for tip targets ``rz [..., 2]`` and heading angles ``heading [...]``, and the
+        shoulder-wrist distance ``[...]`` (m); targets outside :attr:`wrist_reach` get
+        clipped, meaningless angles."""
+        rz = np.asarray(rz, dtype=float)
+        q234 = self.heading_offset - np.asarray(heading, dtype=float)
+        j4 = rz - _rot_xz(np.broadcast_to(self._xz(self.tip.c), rz.shape), q234)
+        a2, a3 = self._xz(self.a2), self._xz(self.a3)
+        l2, l3 = float(np.hypot(*a2)), float(np.hypot(*a3))
+        d = j4 - self._xz(self.j2)
+        rho = np.hypot(d[..., 0], d[..., 1])
+        cos_b = (rho**2 - l2**2 - l3**2) / (2 * l2 * l3)
+        # beta: relative angle of link 3 w.r.t. link 2 in the standard (ccw) sense.
+        beta = np.arccos(np.clip(cos_b, -1.0, 1.0)) * (-1.0 if elbow_up else 1.0)
+        gamma2 = np.arctan2(d[..., 1], d[..., 0]) - np.arctan2(
+            l3 * np.sin(beta), l2 + l3 * np.cos(beta)
+        )
+        alpha2 = np.arctan2(a2[1], a2[0])
+        alpha3 = np.arctan2(a3[1], a3[0])
+        q2 = alpha2 - gamma2
+        q3 = (alpha3 - alpha2) - beta
+        return np.stack([q2, q3, q234 - q2 - q3], axis=-1), rho
+
+    @property
+    def wrist_reach(self) -> tuple[float, float]:
+        """Reachable shoulder-to-wrist distances ``(min, max)`` (m)."""
+        l2, l3 = float(np.hypot(*self._xz(self.a2))), float(np.hypot(*self._xz(self.a3)))
+        return abs(l2 - l3), l2 + l3
 
     def _wrap_into_limits(
         self, q: np.ndarray, target: tuple[float, float, float], near: np.ndarray | None

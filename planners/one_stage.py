@@ -26,6 +26,7 @@ from planners.problem import Layout, Problem, Setting
 from planners.request import PlanRequest
 from planners.result import PlanResult
 from planners.spline import MixedSpline
+from planners.trajectory import full_joint_sampler
 
 OPT_CONE_SHRINK = math.radians(3.0)
 """The optimizer sees the rule cones narrowed by this much (a margin for the dense check)."""
@@ -98,17 +99,9 @@ def check_setting(setting: Setting, req: PlanRequest) -> Setting:
 def spline_sampler(setting: Setting, robot, q: np.ndarray, dt: np.ndarray):
     """``t -> (q6, qd6, qdd6)`` of the mixed spline through waypoints ``q [n+1, 3]``."""
     spline = MixedSpline(q, dt)
-    swing = setting.swing
-
-    def sample(t: np.ndarray):
-        p, v, a = spline(np.clip(t, 0.0, spline.duration))
-        full = robot.full_q(np.concatenate([np.full((len(p), 1), swing), p], axis=1))
-        zero = np.zeros((len(p), 1))
-        vel = np.concatenate([zero, v, zero, zero], axis=1)
-        acc = np.concatenate([zero, a, zero, zero], axis=1)
-        return full, vel, acc
-
-    return spline, sample
+    return spline, full_joint_sampler(
+        setting.swing, robot, lambda t: spline(np.clip(t, 0.0, spline.duration))
+    )
 
 
 def dense_check(setting: Setting, sampler, duration: float) -> tuple[DenseCheck, np.ndarray]:

@@ -45,23 +45,9 @@ def batch_ik(
     """
     rz = np.asarray(rz, dtype=float)
     heading = np.asarray(heading, dtype=float)
-    xz = lambda v: np.array([v[0], v[2]])  # noqa: E731
-    q234 = arm.heading_offset - heading
-    j4 = rz - _rot_xz(np.broadcast_to(xz(arm.tip.c), rz.shape), q234)
-    a2, a3 = xz(arm.a2), xz(arm.a3)
-    l2, l3 = float(np.hypot(*a2)), float(np.hypot(*a3))
-    d = j4 - xz(arm.j2)
-    rho = np.hypot(d[..., 0], d[..., 1])
-    cos_b = (rho**2 - l2**2 - l3**2) / (2 * l2 * l3)
-    reach = np.all((cos_b >= -1.0) & (cos_b <= 1.0), axis=-1)
-    beta = -np.arccos(np.clip(cos_b, -1.0, 1.0))  # elbow up
-    gamma2 = np.arctan2(d[..., 1], d[..., 0]) - np.arctan2(l3 * np.sin(beta), l2 + l3 * np.cos(beta))
-    alpha2 = np.arctan2(a2[1], a2[0])
-    alpha3 = np.arctan2(a3[1], a3[0])
-    q2 = alpha2 - gamma2
-    q3 = (alpha3 - alpha2) - beta
-    q4 = q234 - q2 - q3
-    q = np.stack([q2, q3, q4], axis=-1)
+    q, rho = arm.ik_closed_form(rz, heading, elbow_up=True)
+    lo_r, hi_r = arm.wrist_reach
+    reach = np.all((rho >= lo_r) & (rho <= hi_r), axis=-1)
     q = np.unwrap(q, axis=-2)
     lo = np.asarray(arm.position_lower[1:], dtype=float)
     hi = np.asarray(arm.position_upper[1:], dtype=float)

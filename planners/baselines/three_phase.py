@@ -52,6 +52,7 @@ from planners.one_stage import check_setting, dense_check, make_setting, result_
 from planners.problem import Setting
 from planners.request import PlanRequest
 from planners.result import PlanResult
+from planners.trajectory import full_joint_sampler
 
 METHOD = "three-phase"
 BOUND_SAFETY = 0.98
@@ -296,15 +297,7 @@ class Candidate:
 
 
 def _sampler(setting: Setting, robot, path: RestToRestPath):
-    swing = setting.swing
-
-    def sample(t: np.ndarray):
-        q, qd, qdd = path(t)
-        full = robot.full_q(np.concatenate([np.full((len(q), 1), swing), q], axis=1))
-        z = np.zeros((len(q), 1))
-        return full, np.concatenate([z, qd, z, z], 1), np.concatenate([z, qdd, z, z], 1)
-
-    return sample
+    return full_joint_sampler(setting.swing, robot, path)
 
 
 def _joint_phases(setting: Setting, paths: TipPaths) -> tuple[list[np.ndarray], np.ndarray]:

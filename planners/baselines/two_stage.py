@@ -46,6 +46,7 @@ from planners.problem import Layout, Setting
 from planners.request import PlanRequest
 from planners.result import PlanResult
 from planners.spline import MixedSpline
+from planners.trajectory import full_joint_sampler
 
 METHOD = "two-stage"
 STAGE1_DT = 2.0
@@ -189,15 +190,7 @@ def retime(
 
 def retimed_sampler(setting: Setting, robot, retimed: Retimed):
     """``t -> (q6, qd6, qdd6)`` of the retimed path (swing and wrists fixed)."""
-    swing = setting.swing
-
-    def sample(t: np.ndarray):
-        q, qd, qdd = retimed(t)
-        full = robot.full_q(np.concatenate([np.full((len(q), 1), swing), q], axis=1))
-        z = np.zeros((len(q), 1))
-        return full, np.concatenate([z, qd, z, z], 1), np.concatenate([z, qdd, z, z], 1)
-
-    return sample
+    return full_joint_sampler(setting.swing, robot, retimed)
 
 
 GEOMETRIC = ("velocity", "acceleration")

@@ -35,12 +35,11 @@ from __future__ import annotations
 
 import math
 import time
-import zlib
 from dataclasses import dataclass
 
 import numpy as np
 
-from agents.reference import PathMove, lift_action, track_action, wrap_near
+from agents.reference import PathFollower, PathMove, lift_action, wrap_near
 from excav_gym.envs.observation import KBF_SCALE
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
@@ -70,8 +69,8 @@ class ExpertConfig:
     best margin used when none keeps it).
     """
 
-    kbf_margin: float = 0.15
-    min_band: float = 0.1
+    kbf_margin: float = 0.22
+    min_band: float = 0.06
     objective: str = "length"
     n_starts: int = 6
     max_iter: int = 150
@@ -82,7 +81,8 @@ class ExpertConfig:
     pre_entry: float = 0.015
     lift_frac: float = 0.7
     exit_length: float = 0.01
-    ramp: float = 0.5
+    ramp: float = 0.3
+    floor: float = 0.2
     path_points: int = 600
     clearance: tuple[float, ...] = (0.05, 0.07, 0.03, 0.005)
     lift_heading_deg: float = 115.0
@@ -120,16 +120,14 @@ class PlannerExpert:
         self.plan_time_s = 0.0
         self.last_plan = None
         self.failures = 0
-        self._episode_seed = 0
         self.reset()
 
     # ----------------------------------------------------------------- state
     def reset(self) -> None:
         """Forget the current plan (the next ``predict`` plans again)."""
         self.phase = "lift"
-        self._segments: list[tuple[str, object]] = []
-        self._k = 0
-        self._dig: PathMove | None = None
+        self._follow: PathFollower | None = None
+        self._entry_s = 0.0
         self._lift_dir = (0.0, 1.0)
         self._needs_plan = True
 
@@ -181,11 +179,10 @@ class PlannerExpert:
         obs = np.asarray(obs, dtype=float).reshape(-1)
         q = self._joints()
         in_soil = obs[self.slices["in_soil"]][0] > 0.5 or obs[self.slices["depth"]][0] > 0.0
-        self._k = 0
         if in_soil:
-            if self._dig is not None:
+            if self._follow is not None:
                 return self._resync(q)
-            self._segments, self.phase, self._needs_plan = [], "lift", False
+            self.phase, self._needs_plan = "lift", False
             return False
         pose = self.env.poser.pose(q, (0.0, 0.0, 0.0, 0.0))
         lat = pose.lateral
@@ -194,8 +191,7 @@ class PlannerExpert:
         x0, y0 = pose.tip_world[0], pose.tip_world[1]
         best, best_margin = None, -math.inf
         for i, off in enumerate(self.cfg.entry_offsets):
-            res = self._solve(x0 + off * d[0], y0 + off * d[1], band,
-                              (self.cfg.seed + self._episode_seed + 7919 * i) % 2**31)
+            res = self._solve(x0 + off * d[0], y0 + off * d[1], band, self.cfg.seed + i)
             if res is None or not res.success:
                 continue
             margin = self.clearance_margin(res)
@@ -207,7 +203,7 @@ class PlannerExpert:
         res = best
         if res is None:
             self.failures += 1
-            self._segments, self.phase, self._dig = [], "lift", None
+            self.phase, self._follow = "lift", None
             return False
         self.last_plan = res
         self._build(q, res)
@@ -238,14 +234,14 @@ class PlannerExpert:
         shift = wrap_near(q_plan[0], q, self.lower, self.upper) - q_plan[0]
         q_plan = q_plan + shift
         q_pre = self._pre_entry(q_plan)
+        approach = PathMove.task_space(self.arm, q, q_pre)
         entry = PathMove.task_space(self.arm, q_pre, q_plan[0], n=6)
-        dig = PathMove.timed(np.vstack([entry[:-1], q_plan]), self.vmax, c.speed_frac,
-                             ramp_in=c.ramp, ramp_out=0.0)
-        approach = PathMove.timed(PathMove.task_space(self.arm, q, q_pre), self.vmax,
-                                  c.approach_frac, ramp_in=c.ramp, ramp_out=c.ramp)
-        self._dig = dig
+        path = np.vstack([approach[:-1], entry[:-1], q_plan])
+        corner = float(np.sum(np.max(np.abs(np.diff(approach, axis=0)) / self.vmax, axis=1)))
+        self._follow = PathFollower(path, self.vmax, c.speed_frac, c.kp, c.ramp, c.floor,
+                                    slow=(corner,))
+        self._entry_s = corner
         self._lift_dir = self._exit_direction(q_plan)
-        self._segments = [("approach", approach), ("dig", dig)]
         self.phase = "approach"
 
     def _exit_direction(self, q_plan: np.ndarray) -> tuple[float, float]:
@@ -282,34 +278,26 @@ class PlannerExpert:
 
     def _resync(self, q: np.ndarray) -> bool:
         """Continue the current dig from its path point closest to ``q``."""
-        dig = self._dig
-        i = min(dig.nearest(q), len(dig.qs) - 2)
-        self._segments = [("dig", dig.from_index(i, self.vmax, self.cfg.speed_frac, 0.2))]
-        self.phase = "dig"
+        self._follow.locate(q, full=True)
         self._needs_plan = False
         return True
 
     # ----------------------------------------------------------------- acting
     def act(self, obs: np.ndarray, new_episode: bool = False) -> np.ndarray:
-        """The action (float32 (4,)) for the current state; advances the clock one step."""
+        """The action (float32 (4,)) for the current state (a function of the joints and
+        the progress along the plan, not of time)."""
         obs = np.asarray(obs, dtype=float).reshape(-1)
         if new_episode or obs[self.slices["time_left"]][0] >= 1.0:
             self.reset()
-            # planner seed from the first observation: reproducible per env seed
-            self._episode_seed = zlib.crc32(np.asarray(obs, dtype=np.float32).tobytes())
         if self._needs_plan:
             self.replan(obs)
         q = self._joints()
-        t = self._k * self.dt
-        self._k += 1
-        for name, ref in self._segments:
-            if t < ref.duration:
-                self.phase = name
-                q_ref, qd_ref = ref.at(t)
-                qn, _ = ref.at(t + self.dt)
-                ff = (qn - q_ref) / self.dt
-                return track_action(q_ref, ff, q, self.vmax, self.cfg.kp)
-            t -= ref.duration
+        f = self._follow
+        if f is not None and not f.done:
+            a = f.action(q)
+            if not f.done:
+                self.phase = "approach" if f.progress < self._entry_s else "dig"
+                return a
         self.phase = "lift"
         return self._lift(q)
 
@@ -353,6 +341,7 @@ def run_episode(env, expert: PlannerExpert, seed: int | None = None, record: boo
             out["infos"].append(info)
         done = term or trunc
     out["final_info"] = info
+    out["last_obs"] = obs
     out["terminated"] = bool(term)
     return out
 

@@ -153,6 +153,71 @@ class PathMove:
         return PathMove.timed(self.qs[i:], vmax, frac, ramp_in, self.law.ramp_out)
 
 
+class PathFollower:
+    """State-feedback path following: the action depends on the joints (and the progress
+    index), not on a clock, so that a learner can imitate it and it can label any state.
+
+    Each call finds the path point nearest to ``q`` in a forward window from the last one
+    (progress is monotone), and commands ``speed(s) * dq/ds + kp * (q_path - q)``: the
+    path tangent at a cruise speed ``frac`` (fastest joint at ``frac * vmax``), slowed
+    to ``floor`` near the start and near the ``slow`` arc positions (by ``ramp`` s of
+    arc), plus a proportional pull back onto the path.
+    """
+
+    def __init__(self, qs, vmax, frac: float = 0.75, kp: float = 4.0, ramp: float = 0.3,
+                 floor: float = 0.2, slow: tuple[float, ...] = (), window: float = 0.6,
+                 spacing: float = 0.004):
+        qs = np.asarray(qs, dtype=float)
+        self.vmax = np.asarray(vmax, dtype=float)
+        step = np.max(np.abs(np.diff(qs, axis=0)) / self.vmax, axis=1)
+        s = np.concatenate([[0.0], np.cumsum(step)])
+        # resample uniformly in arc so the nearest point is always within spacing / 2
+        n = max(int(np.ceil(s[-1] / spacing)) + 1, 2)
+        self.s = np.linspace(0.0, float(s[-1]), n)
+        self.qs = np.stack([np.interp(self.s, s, qs[:, j]) for j in range(qs.shape[1])], axis=1)
+        self.length = float(self.s[-1])
+        self.frac, self.kp, self.ramp, self.floor = float(frac), float(kp), float(ramp), float(floor)
+        self.slow = (0.0, *(float(v) for v in slow))
+        self.window = float(window)
+        self.i = 0
+
+    def locate(self, q, full: bool = False) -> int:
+        """Move the progress index to the point nearest ``q`` (forward window, or the
+        whole path when ``full``)."""
+        q = np.asarray(q, dtype=float)
+        if full:
+            lo, hi = 0, len(self.qs)
+        else:
+            lo = self.i
+            hi = int(np.searchsorted(self.s, self.s[lo] + self.window, side="right")) + 1
+            hi = min(max(hi, lo + 2), len(self.qs))
+        d = np.sum(((self.qs[lo:hi] - q) / self.vmax) ** 2, axis=1)
+        self.i = lo + int(np.argmin(d))
+        return self.i
+
+    @property
+    def done(self) -> bool:
+        return self.i >= len(self.qs) - 1
+
+    @property
+    def progress(self) -> float:
+        """Arc position of the progress index (s at full speed)."""
+        return float(self.s[self.i])
+
+    def speed(self, sv: float) -> float:
+        f = min(abs(sv - c) for c in self.slow) / self.ramp if self.ramp > 0 else 1.0
+        return self.frac * min(1.0, self.floor + f)
+
+    def action(self, q) -> np.ndarray:
+        """The normalised action at joints ``q`` (advances the progress index)."""
+        q = np.asarray(q, dtype=float)
+        i = min(self.locate(q), len(self.qs) - 2)
+        ds = self.s[i + 1] - self.s[i]
+        tangent = (self.qs[i + 1] - self.qs[i]) / ds if ds > 0 else np.zeros(4)
+        v = self.speed(self.s[i]) * tangent + self.kp * (self.qs[i] - q)
+        return np.clip(v / self.vmax, -1.0, 1.0).astype(np.float32)
+
+
 def track_action(q_ref, qd_ref, q, vmax, kp: float) -> np.ndarray:
     """``clip((qd_ref + kp * (q_ref - q)) / vmax, -1, 1)`` as float32 (4,)."""
     v = np.asarray(qd_ref, dtype=float) + kp * (np.asarray(q_ref, dtype=float) - q)

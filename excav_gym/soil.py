@@ -177,6 +177,35 @@ class SoilStep:
 
 
 # --------------------------------------------------------------------- capacity
+def _capacity_thresholds(
+    plate_length: float, back_height: float, angles: Any, n: int
+) -> np.ndarray:
+    """``[n_angles, n * n]`` repose thresholds: a sample point holds soil iff its
+    threshold is ``<= tan(repose)`` (``inf``: never; see :func:`capacity_fraction`)."""
+    a = np.asarray(angles, dtype=float).reshape(-1, 1)
+    u = (np.arange(n) + 0.5) / n * plate_length
+    v = (np.arange(n) + 0.5) / n * back_height
+    uu, vv = (m.ravel()[None, :] for m in np.meshgrid(u, v, indexing="ij"))
+    hr, hz = np.cos(a), np.sin(a)
+    nr, nz = hz, -hr
+    r, z = uu * hr + vv * nr, uu * hz + vv * nz
+    thr = np.full(r.shape, -np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for pr, pz in (
+            (plate_length * hr, plate_length * hz),
+            (back_height * nr, back_height * nz),
+        ):
+            # z <= pz + tan(repose) |r - pr| + 1e-12  <=>  (z - pz - 1e-12) / |r - pr| <= tan
+            rise, run = z - pz - 1e-12, np.abs(r - pr)
+            t = np.where(run > 0.0, rise / run, np.where(rise <= 0.0, -np.inf, np.inf))
+            np.maximum(thr, t, out=thr)
+        du, dv = -hz, hr  # "down" in the bucket's (u along h, v along n_int) coordinates
+        su = np.where(du < 0, uu / -du, np.where(du > 0, (plate_length - uu) / du, np.inf))
+        sv = np.where(dv < 0, vv / -dv, np.where(dv > 0, (back_height - vv) / dv, np.inf))
+    thr[~np.where(su < sv, du < 0, dv < 0)] = np.inf
+    return thr
+
+
 def capacity_fraction(
     plate_length: float, back_height: float, repose_angle: float, angles: Any, n: int = 48
 ) -> np.ndarray:
@@ -189,46 +218,80 @@ def capacity_fraction(
     rims ``P`` (the cutting edge and the top of the back plate). Flat with the tip toward
     the robot (``-pi``) about a third holds; curled (about ``3 pi / 4``) most of it;
     opening downward nothing.
+
+    Condition (b) is tested as ``(z - z_P - 1e-12) / |r - r_P| <= tan(repose)``: the
+    per-point thresholds do not depend on the repose angle, so :func:`_capacity_table`
+    reuses them for every soil.
     """
-    a = np.asarray(angles, dtype=float).reshape(-1, 1)
-    u = (np.arange(n) + 0.5) / n * plate_length
-    v = (np.arange(n) + 0.5) / n * back_height
-    uu, vv = (m.ravel()[None, :] for m in np.meshgrid(u, v, indexing="ij"))
-    hr, hz = np.cos(a), np.sin(a)
-    nr, nz = hz, -hr
-    r, z = uu * hr + vv * nr, uu * hz + vv * nz
-    tan_rep = math.tan(repose_angle)
-    held = np.ones(r.shape, dtype=bool)
-    for pr, pz in ((plate_length * hr, plate_length * hz), (back_height * nr, back_height * nz)):
-        held &= z <= pz + tan_rep * np.abs(r - pr) + 1e-12
-    du, dv = -hz, hr  # "down" in the bucket's (u along h, v along n_int) coordinates
-    with np.errstate(divide="ignore", invalid="ignore"):
-        su = np.where(du < 0, uu / -du, np.where(du > 0, (plate_length - uu) / du, np.inf))
-        sv = np.where(dv < 0, vv / -dv, np.where(dv > 0, (back_height - vv) / dv, np.inf))
-    held &= np.where(su < sv, du < 0, dv < 0)
-    return held.mean(axis=1)
+    thr = _capacity_thresholds(plate_length, back_height, angles, n)
+    return (thr <= math.tan(repose_angle)).mean(axis=1)
 
 
 def _capacity_table(plate_length: float, back_height: float, repose_angle: float) -> list[float]:
     """Capacity fractions on ``_CAP_ANGLES`` heading angles over ``[-pi, pi]``.
 
-    Cached per geometry and repose angle rounded to 0.1 deg (randomised soils reuse them).
+    Cached per geometry and repose angle rounded to 0.1 deg (randomised soils reuse them);
+    a new repose angle costs ~30 us (one search in the geometry's sorted per-point
+    thresholds, :func:`_capacity_thresholds_cached`, built once per geometry in ~25 ms),
+    with the same result as :func:`capacity_fraction` bit for bit.
     """
     return _capacity_table_cached(plate_length, back_height, round(math.degrees(repose_angle), 1))
+
+
+@lru_cache(maxsize=4)
+def _capacity_thresholds_cached(
+    plate_length: float, back_height: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The capacity table's thresholds as search keys: the sorted distinct thresholds
+    ``u``, and per angle ``k`` the sorted ``k * (len(u) + 1) + index in u`` of its
+    points (int64, so one ``searchsorted`` counts every angle's held points at once),
+    with the per-angle key offsets."""
+    angles = np.linspace(-math.pi, math.pi, _CAP_ANGLES)
+    thr = _capacity_thresholds(plate_length, back_height, angles, _CAP_SAMPLES)
+    u, idx = np.unique(thr, return_inverse=True)
+    stride = (u.size + 1) * np.arange(_CAP_ANGLES, dtype=np.int64)
+    keys = np.sort(idx.reshape(thr.shape) + stride[:, None], axis=1).ravel()
+    return u, keys, stride
 
 
 @lru_cache(maxsize=128)
 def _capacity_table_cached(
     plate_length: float, back_height: float, repose_deg: float
 ) -> list[float]:
-    angles = np.linspace(-math.pi, math.pi, _CAP_ANGLES)
-    frac = capacity_fraction(
-        plate_length, back_height, math.radians(repose_deg), angles, n=_CAP_SAMPLES
-    )
-    return frac.tolist()
+    u, keys, stride = _capacity_thresholds_cached(plate_length, back_height)
+    # a point holds iff its threshold <= tan(repose), i.e. its index in u < n_le
+    n_le = int(np.searchsorted(u, math.tan(math.radians(repose_deg)), side="right"))
+    n = keys.size // _CAP_ANGLES
+    held = np.searchsorted(keys, stride + n_le) - n * np.arange(_CAP_ANGLES)
+    return (held / n).tolist()
 
 
 # --------------------------------------------------------------------- resistance
+_ALPHA_RAD = np.radians(_ALPHA_DEG)[:, None]
+_BETA_RAD = np.radians(_BETA_DEG)[None, :]
+with np.errstate(divide="ignore"):
+    _COT_ALPHA_PLUS_COT_BETA = 1.0 / np.tan(_ALPHA_RAD) + 1.0 / np.tan(_BETA_RAD)
+_TAN_BETA = np.tan(_BETA_RAD)
+
+
+def _mckyes_parts(
+    friction_angle: float, soil_metal_friction: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``2 D`` (``[n_alpha, n_beta]``), ``2 (1 + cot beta cot(beta + phi))`` (``[n_beta]``)
+    and the valid wedges (``D > 1e-6`` and a positive ``N_c`` numerator, which imply the
+    other conditions: ``cot alpha + cot beta > 0`` on the grids, bounded factors).
+
+    Doubling numerator and denominator is exact, so the factors divided out of these are
+    bit-identical to the formulas of :func:`mckyes_factors`.
+    """
+    ad = _ALPHA_RAD + soil_metal_friction
+    tbp = np.tan(_BETA_RAD + friction_angle)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den2 = 2.0 * np.cos(ad) + (2.0 * np.sin(ad)) / tbp
+        num_c = 1.0 + 1.0 / (_TAN_BETA * tbp)
+    return den2, 2.0 * num_c[0], (den2 > 2e-6) & (num_c > 0)
+
+
 @lru_cache(maxsize=32)
 def mckyes_factors(
     friction_angle: float, soil_metal_friction: float
@@ -243,53 +306,91 @@ def mckyes_factors(
         N_c     = (1 + cot beta cot(beta + phi)) / D
         N_q     = (cot alpha + cot beta) / D
 
-    Impossible wedges (``D <= 0`` or a factor <= 0) hold ``inf``.
+    Impossible wedges (``D <= 1e-6``) hold ``inf``.
     """
-    a = np.radians(_ALPHA_DEG)[:, None]
-    b = np.radians(_BETA_DEG)[None, :]
-    phi, delta = friction_angle, soil_metal_friction
+    den2, num_c2, ok = _mckyes_parts(friction_angle, soil_metal_friction)
     with np.errstate(divide="ignore", invalid="ignore"):
-        den = np.cos(a + delta) + np.sin(a + delta) / np.tan(b + phi)
-        n_g = (1.0 / np.tan(a) + 1.0 / np.tan(b)) / (2.0 * den)
-        n_c = (1.0 + 1.0 / (np.tan(b) * np.tan(b + phi))) / den
-    ok = (den > 1e-6) & (n_g > 0) & (n_c > 0) & np.isfinite(n_g) & np.isfinite(n_c)
-    n_g, n_c = np.where(ok, n_g, np.inf), np.where(ok, n_c, np.inf)
+        n_g = np.where(ok, _COT_ALPHA_PLUS_COT_BETA / den2, np.inf)
+        n_c = np.where(ok, num_c2 / den2, np.inf)
     return n_g, n_c, 2.0 * n_g
 
 
+class _FeeTable:
+    """A :func:`_fee_table`: the ``[n_alpha, n_depth]`` array ``per`` (N/m^2), its rows as
+    lists made on first read (fast scalar reads), and the first and last valid rake row."""
+
+    __slots__ = ("per", "rows", "k_lo", "k_hi")
+
+    def __init__(self, per: np.ndarray, k_lo: int, k_hi: int) -> None:
+        self.per = per
+        self.rows: list[list[float] | None] = [None] * per.shape[0]
+        self.k_lo, self.k_hi = k_lo, k_hi
+
+    def row(self, k: int) -> list[float]:
+        r = self.rows[k]
+        if r is None:
+            r = self.rows[k] = self.per[k].tolist()
+        return r
+
+
+_ROWS = np.arange(_ALPHA_DEG.size)
+
+
 @lru_cache(maxsize=64)
-def _fee_table(params: SoilParams) -> tuple[list[list[float]], int, int]:
+def _fee_table(params: SoilParams) -> _FeeTable:
     """``min_beta (gamma d N_gamma + c N_c + q N_q)`` (N/m^2) on the rake x depth grid.
 
-    The failure angle is found by a vectorised 1-D minimisation over the ``beta`` grid for
-    every (rake, depth) node, so it follows the mix of weight and cohesion terms. Returns
-    the table as nested lists (fast scalar reads) and the first and last rake row with a
-    valid wedge.
+    The failure angle is minimised over the whole ``beta`` grid for every (rake, depth)
+    node, so it follows the mix of weight and cohesion terms.
+
+    Only a bracket of the ``beta`` grid is evaluated, with the same result bit for bit
+    (~0.3 ms per soil instead of ~4.5 ms). ``N_gamma`` and ``N_c`` are unimodal in
+    ``beta``: with ``s = alpha + delta + phi`` and the valid wedges ``beta < pi - s``,
+    ``N_c = cos(phi) / (sin(beta) sin(beta + s))`` (reciprocal of a product of
+    log-concave sines), and ``d ln N_gamma / d beta = sin(alpha + delta) / (sin(beta +
+    phi) sin(beta + s)) - sin(alpha) / (sin(beta) sin(beta + alpha))`` changes sign once,
+    from - to +, because ``sin(beta) sin(beta + alpha) / (sin(beta + phi) sin(beta +
+    s))`` increases (its log-derivative is the sum of ``cot(beta) - cot(beta + phi)``
+    and ``cot(beta + alpha) - cot(beta + s)``, both positive as ``0 < phi`` and
+    ``alpha < s``). Below both minimisers both factors are non-increasing and above both
+    non-decreasing, hence so is any non-negative combination of them (in floating point
+    too: rounded products and sums are monotone), so its minimum lies between the two
+    minimisers: about 20 of the 177 angles per rake, evaluated as one ragged array
+    reduced per rake. ``tests/test_soil.py`` compares it with the full minimisation.
     """
-    n_g, n_c, n_q = mckyes_factors(params.friction_angle, params.soil_metal_friction)
-    d = _DEPTHS[None, :, None]
-    with np.errstate(invalid="ignore"):
-        per = params.unit_weight * d * n_g[:, None, :]
-        if params.cohesion > 0:
-            per = per + params.cohesion * n_c[:, None, :]
-        if params.surcharge > 0:
-            per = per + params.surcharge * n_q[:, None, :]
-    table = per.min(axis=-1)
-    rows = np.flatnonzero(np.isfinite(table).all(axis=1))
-    if rows.size == 0:
+    den2, num_c2, ok = _mckyes_parts(params.friction_angle, params.soil_metal_friction)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        n_g = _COT_ALPHA_PLUS_COT_BETA / den2
+        n_c = num_c2 / den2
+    bad = ~ok
+    n_g[bad] = np.inf
+    n_c[bad] = np.inf
+    k_g, k_c = n_g.argmin(axis=1), n_c.argmin(axis=1)
+    lo = np.minimum(k_g, k_c)
+    count = np.maximum(k_g, k_c) + 1 - lo
+    start = np.zeros_like(count)
+    np.cumsum(count[:-1], out=start[1:])
+    rows = np.repeat(_ROWS, count)
+    cols = np.arange(rows.size) + np.repeat(lo - start, count)
+    g = n_g[rows, cols]
+    per = np.multiply.outer(params.unit_weight * _DEPTHS, g)
+    if params.cohesion > 0:
+        per += params.cohesion * n_c[rows, cols]
+    if params.surcharge > 0:
+        per += params.surcharge * (2.0 * g)
+    table = np.minimum.reduceat(per, start, axis=1).T
+    valid = np.flatnonzero(np.isfinite(table).all(axis=1))
+    if valid.size == 0:
         raise ValueError(f"no valid McKyes wedge for {params!r}")
-    return table.tolist(), int(rows[0]), int(rows[-1])
+    return _FeeTable(table, int(valid[0]), int(valid[-1]))
 
 
-def _fee_lookup(
-    fee: tuple[list[list[float]], int, int], depth: float, width: float, rake: float
-) -> float:
+def _fee_lookup(fee: _FeeTable, depth: float, width: float, rake: float) -> float:
     """:func:`fee_force` on a prebuilt :func:`_fee_table` (the per-step fast path)."""
     if not depth > 0.0:
         return 0.0
-    table, k_lo, k_hi = fee
-    k = min(max(int(round(math.degrees(rake) - _ALPHA_MIN_DEG)), k_lo), k_hi)
-    row = table[k]
+    k = min(max(int(round(math.degrees(rake) - _ALPHA_MIN_DEG)), fee.k_lo), fee.k_hi)
+    row = fee.row(k)
     x = math.log(depth / _DEPTH_LIST[0]) * _INV_LOG_DEPTH_STEP
     if x <= 0.0:
         per = row[0]
@@ -388,7 +489,10 @@ class SoilModel:
             self.params = params
         self._hm = hm
         self.heights = h
-        self._reference_rows = h.tolist()  # undisturbed surface: the depth's reference
+        # undisturbed surface (the depth's reference): a copy, its rows made lists on
+        # first read (fast scalar reads; converting all of them costs ~0.1 ms a reset)
+        self._reference = h.copy()
+        self._reference_rows: list[list[float] | None] = [None] * h.shape[0]
         self._hmax = float(h.max())  # upper bound of the heights (early exit in the air)
         self.held_volume = float(held_volume)
         self.resolution = float(hm.resolution)
@@ -455,7 +559,12 @@ class SoilModel:
         i, j = min(int(u), nx - 2), min(int(v), ny - 2)
         s, t = u - i, v - j
         if arr is None:
-            r0, r1 = self._reference_rows[i], self._reference_rows[i + 1]
+            rows = self._reference_rows
+            r0, r1 = rows[i], rows[i + 1]
+            if r0 is None:
+                r0 = rows[i] = self._reference[i].tolist()
+            if r1 is None:
+                r1 = rows[i + 1] = self._reference[i + 1].tolist()
             a, b, c, d = r0[j], r0[j + 1], r1[j], r1[j + 1]
         else:
             (a, b), (c, d) = arr[i : i + 2, j : j + 2].tolist()
@@ -596,9 +705,12 @@ class SoilModel:
         pushing = t_dot_n < -_PUSH_TOL and max(depth, heel_depth) > 0.0
 
         cut = collected = displaced = 0.0
-        if min(*cz, path[1]) < self._hmax:
+        lowest = min(*cz, path[1])
+        # early exit in the air: the global bound, then (tip not in the soil) the window's
+        # own maximum, which on sloped terrain is far below the global one
+        if lowest < self._hmax:
             win = self._window(tx, ty, erx, ery, lx, ly, r_min, r_max, sigma)
-            if win is not None:
+            if win is not None and (depth > 0.0 or lowest < self._window_max(win) + 1e-12):
                 use_path = speed * dt > 0.25 * res and abs(path[0]) > 1e-12
                 cut, collected, displaced = self._interact(
                     win,
@@ -658,6 +770,17 @@ class SoilModel:
         if i0 >= i1 or j0 >= j1:
             return None
         return i0, i1, j0, j1
+
+    def _window_max(self, win: tuple[int, int, int, int]) -> float:
+        """Highest node (m) in window ``win``: a bucket entirely above it cuts nothing.
+
+        Exact early exit: the swept section's lower envelope never dips below its lowest
+        corner (or the edge's previous position), so with all heights below it every cut
+        is zero and :meth:`_interact` would change nothing (the ``1e-12`` m margin covers
+        rounding in the envelope).
+        """
+        i0, i1, j0, j1 = win
+        return float(self.heights[i0:i1, j0:j1].max())
 
     def _interact(
         self,

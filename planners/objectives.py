@@ -43,14 +43,15 @@ class Objective:
     ``scale`` makes the value O(1) for SLSQP; ``trust_region``: plain SLSQP diverges on
     it (the linear time objective collapses every interval at once), so it runs inside
     the box trust region; ``aggregate_limits``: joint velocity/acceleration limits enter
-    as one smooth (KS) constraint per joint and sign instead of one per sample (faster,
-    but too blunt when those limits are the active ones, as for minimum time).
+    as one smooth (KS) constraint per joint and sign over ``"all"`` samples, per
+    ``"segment"``, or one row per sample (``"none"``): fewer rows make SLSQP faster, but
+    one KS over the whole path is too blunt when those limits are active (minimum time).
     """
 
     fn: Callable
     scale: float = 1.0
     trust_region: bool = False
-    aggregate_limits: bool = True
+    aggregate_limits: str = "all"
 
     def __call__(self, ev) -> tuple[float, np.ndarray]:
         return self.fn(ev)
@@ -58,6 +59,6 @@ class Objective:
 
 OBJECTIVES: dict[str, Objective] = {
     "length": Objective(joint_length, scale=1.0),
-    "time": Objective(total_time, scale=0.05, trust_region=True, aggregate_limits=False),
+    "time": Objective(total_time, scale=0.05, trust_region=True, aggregate_limits="none"),
 }
 """Objective name -> :class:`Objective`; the command line's ``--objective`` choices."""

@@ -77,7 +77,7 @@ class Setting:
     kbf_margin: float = 0.02
     limit_margin: float = 0.97
     aggregate_rules: bool = False
-    aggregate_limits: bool = True
+    aggregate_limits: str = "all"  # "all" | "segment" | "none" (one row per sample)
 
     @property
     def swing(self) -> float:
@@ -220,15 +220,22 @@ class Evaluation:
             for sign in (1.0, -1.0):
                 c = (1 - sign * val / cap).T  # [3, m]
                 j = (-sign * der / cap).transpose(1, 0, 2)  # [3, m, nx]
-                if self.s.aggregate_limits:
-                    for jn in range(NJ):
-                        ck, jk = ks_min(c[jn], j[jn])
+                for jn in range(NJ):
+                    for rows in self._limit_groups():
+                        ck, jk = ks_min(c[jn, rows], j[jn, rows])
                         cs.append(ck)
                         js.append(jk)
-                else:
-                    cs.append(c.ravel())
-                    js.append(j.reshape(-1, self.layout.nx))
         return np.concatenate(cs), np.concatenate(js)
+
+    def _limit_groups(self) -> list[np.ndarray]:
+        """Sample groups whose limit margins are aggregated into one KS constraint."""
+        mode = self.s.aggregate_limits
+        if mode == "all":
+            return [np.arange(self.m)]
+        if mode == "segment":
+            seg = self.w.seg
+            return [np.flatnonzero(seg == i) for i in range(self.layout.n)]
+        return [np.array([i]) for i in range(self.m)]
 
     def clearance_constraints(self) -> tuple[np.ndarray, np.ndarray]:
         """Arm points above the terrain by their radius (scaled: 10 per m)."""

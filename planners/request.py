@@ -33,7 +33,7 @@ class PlanRequest:
     vmax: float | None = None
     amax: float | None = None
     n_segments: int = 6
-    per_segment: int = 6
+    per_segment: int = 5
     dt_bounds: tuple[float, float] = (0.1, 6.0)
     dt_init: float | None = None
     n_starts: int = 8

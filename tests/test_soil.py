@@ -10,6 +10,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from excav_gym import soil as soil_mod
 from excav_gym.config import BucketGeometry
 from excav_gym.soil import (
     SoilModel,
@@ -18,8 +19,9 @@ from excav_gym.soil import (
     SoilStep,
     capacity_fraction,
     fee_force,
+    mckyes_factors,
 )
-from excav_gym.terrain import Heightmap, flat, smooth_random
+from excav_gym.terrain import Heightmap, flat, slope, smooth_random
 
 BUCKET = BucketGeometry()
 LATERAL = np.array([0.0, 1.0, 0.0])  # DigPlane(swing=0).normal
@@ -369,3 +371,162 @@ def test_step_is_fast_enough() -> None:
     per_step = (time.process_time() - start) / len(poses)
     assert m.held_volume > 0.0
     assert per_step < 1e-3
+
+
+# --------------------------------------------------------------------- fast tables
+def reference_mckyes(phi: float, delta: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The McKyes factors straight from the formulas (the former implementation)."""
+    a = np.radians(np.arange(5.0, 90.5, 1.0))[:, None]
+    b = np.radians(np.arange(1.0, 89.5, 0.5))[None, :]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        den = np.cos(a + delta) + np.sin(a + delta) / np.tan(b + phi)
+        n_g = (1.0 / np.tan(a) + 1.0 / np.tan(b)) / (2.0 * den)
+        n_c = (1.0 + 1.0 / (np.tan(b) * np.tan(b + phi))) / den
+    ok = (den > 1e-6) & (n_g > 0) & (n_c > 0) & np.isfinite(n_g) & np.isfinite(n_c)
+    n_g, n_c = np.where(ok, n_g, np.inf), np.where(ok, n_c, np.inf)
+    return n_g, n_c, 2.0 * n_g
+
+
+def reference_fee_table(p: SoilParams) -> np.ndarray:
+    """The FEE table by brute force over every failure angle of the grid."""
+    n_g, n_c, n_q = reference_mckyes(p.friction_angle, p.soil_metal_friction)
+    d = np.geomspace(1e-4, 1.0, 41)[None, :, None]
+    with np.errstate(invalid="ignore"):
+        per = p.unit_weight * d * n_g[:, None, :]
+        if p.cohesion > 0:
+            per = per + p.cohesion * n_c[:, None, :]
+        if p.surcharge > 0:
+            per = per + p.surcharge * n_q[:, None, :]
+    return per.min(axis=-1)
+
+
+def fee_param_sweep() -> list[SoilParams]:
+    rng = np.random.default_rng(11)
+    out = [SoilRandomization().sample(rng) for _ in range(20)]
+    for phi in np.radians([1.0, 12.0, 28.0, 38.0, 55.0, 75.0, 89.0]):
+        for delta in np.radians([1.0, 15.0, 25.0, 45.0, 70.0, 89.0]):
+            for c, q in ((0.0, 0.0), (200.0, 0.0), (40.0, 300.0), (1e5, 0.0)):
+                out.append(
+                    SoilParams(
+                        density=float(rng.uniform(500.0, 2500.0)),
+                        friction_angle=float(phi),
+                        soil_metal_friction=float(delta),
+                        cohesion=c,
+                        surcharge=q,
+                    )
+                )
+    return out
+
+
+def test_fee_table_equals_the_full_failure_angle_minimisation_bit_for_bit() -> None:
+    for p in fee_param_sweep():
+        for got, want in zip(
+            mckyes_factors.__wrapped__(p.friction_angle, p.soil_metal_friction),
+            reference_mckyes(p.friction_angle, p.soil_metal_friction),
+            strict=True,
+        ):
+            np.testing.assert_array_equal(got, want)
+        want = reference_fee_table(p)
+        rows = np.flatnonzero(np.isfinite(want).all(axis=1))
+        if rows.size == 0:
+            with pytest.raises(ValueError, match="no valid McKyes wedge"):
+                soil_mod._fee_table.__wrapped__(p)
+            continue
+        fee = soil_mod._fee_table.__wrapped__(p)
+        np.testing.assert_array_equal(fee.per, want, err_msg=repr(p))
+        assert (fee.k_lo, fee.k_hi) == (rows[0], rows[-1])
+        assert fee.row(rows[-1]) == want[rows[-1]].tolist()
+
+
+def reference_capacity_fraction(plate, back, repose, angles, n):
+    """The capacity fraction by testing every sample point (the former implementation)."""
+    a = np.asarray(angles, dtype=float).reshape(-1, 1)
+    u = (np.arange(n) + 0.5) / n * plate
+    v = (np.arange(n) + 0.5) / n * back
+    uu, vv = (m.ravel()[None, :] for m in np.meshgrid(u, v, indexing="ij"))
+    hr, hz = np.cos(a), np.sin(a)
+    nr, nz = hz, -hr
+    r, z = uu * hr + vv * nr, uu * hz + vv * nz
+    held = np.ones(r.shape, dtype=bool)
+    for pr, pz in ((plate * hr, plate * hz), (back * nr, back * nz)):
+        held &= z <= pz + math.tan(repose) * np.abs(r - pr) + 1e-12
+    du, dv = -hz, hr
+    with np.errstate(divide="ignore", invalid="ignore"):
+        su = np.where(du < 0, uu / -du, np.where(du > 0, (plate - uu) / du, np.inf))
+        sv = np.where(dv < 0, vv / -dv, np.where(dv > 0, (back - vv) / dv, np.inf))
+    held &= np.where(su < sv, du < 0, dv < 0)
+    return held.mean(axis=1)
+
+
+@pytest.mark.parametrize("geometry", [BUCKET, BucketGeometry(plate_length=0.1, back_height=0.03)])
+def test_capacity_table_equals_direct_sampling(geometry: BucketGeometry) -> None:
+    plate, back = geometry.plate_length, geometry.back_height
+    angles = np.linspace(-math.pi, math.pi, 361)
+    for deg in (5.0, 30.0, 31.7, 35.0, 38.3, 40.0, 60.0, 85.0):
+        got = soil_mod._capacity_table_cached.__wrapped__(plate, back, deg)
+        want = reference_capacity_fraction(plate, back, math.radians(deg), angles, 32)
+        assert got == want.tolist()
+    some = np.radians([-180.0, -97.0, -45.0, 0.0, 33.0, 90.0, 135.0, 179.0])
+    np.testing.assert_array_equal(
+        capacity_fraction(plate, back, 0.6, some),
+        reference_capacity_fraction(plate, back, 0.6, some, 48),
+    )
+
+
+def test_local_early_exit_in_the_air_changes_nothing() -> None:
+    """The window-maximum exit gives the same steps and terrain as always interacting."""
+    rng = np.random.default_rng(3)
+    base = slope(SURFACE, 20.0, x_range=(0.3, 1.0), y_range=(-0.2, 0.2))
+    fast, slow = SoilModel(base, BUCKET, SoilParams()), SoilModel(base, BUCKET, SoilParams())
+    slow._window_max = lambda win: math.inf  # type: ignore[method-assign]
+    calls = {"n": 0, "cut": 0, "window_max": 0}
+    interact, window_max = fast._interact, fast._window_max
+
+    def counted(*args):
+        calls["n"] += 1
+        out = interact(*args)
+        calls["cut"] += out[0] > 0.0
+        return out
+
+    def counted_max(win):
+        calls["window_max"] += 1
+        return window_max(win)
+
+    fast._interact = counted  # type: ignore[method-assign]
+    fast._window_max = counted_max  # type: ignore[method-assign]
+    local_skips = 0
+    tip, heading = np.array([0.5, 0.0, SURFACE + 0.02]), -150.0
+    for k in range(1500):
+        v = np.array([rng.normal(0.0, 0.05), 0.0, rng.normal(-0.01, 0.05)])
+        heading += rng.normal(0.0, 4.0)
+        lo = [0.35, -0.1, SURFACE - 0.06 + 0.36 * (tip[0] - 0.5)]  # follows the slope
+        tip = np.clip(tip + v / 60.0, lo, [0.95, 0.1, SURFACE + 0.25])
+        t, heel = pose(tip, heading)
+        before = (calls["n"], calls["window_max"])
+        a = fast.step(t, heel, LATERAL, v, 1.0 / 60.0)
+        b = slow.step(t, heel, LATERAL, v, 1.0 / 60.0)
+        local_skips += calls["window_max"] > before[1] and calls["n"] == before[0]
+        for f in a.__dataclass_fields__:
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f"{f} step {k}")
+    np.testing.assert_array_equal(fast.heights, slow.heights)
+    assert fast.dirty_region() == slow.dirty_region()
+    assert calls["cut"] > 100  # it dug
+    assert local_skips > 20  # and skipped steps in the air below the global maximum
+    # above the low end of the slope (below its global maximum): no interaction at all
+    calls["n"] = 0
+    t, heel = pose(np.array([0.4, 0.0, SURFACE + 0.01]), -170.0)
+    assert t[2] < fast.heights.max()
+    fast.step(t, heel, LATERAL, [-0.05, 0.0, 0.0], 1.0 / 240.0)
+    assert calls["n"] == 0
+
+
+def test_reset_with_fresh_soil_params_is_fast() -> None:
+    """Lenient guard: randomised soils used to cost ~4 ms (FEE table) per reset."""
+    base = slope(SURFACE, 15.0)
+    m = SoilModel(base, BUCKET, SoilParams())
+    rng = np.random.default_rng(0)
+    params = [SoilRandomization().sample(rng) for _ in range(50)]
+    start = time.process_time()
+    for p in params:
+        m.reset(base, p)
+    assert (time.process_time() - start) / len(params) < 2.5e-3

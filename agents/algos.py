@@ -1,0 +1,84 @@
+"""The SB3 algorithms: classes and CPU-light defaults, built from a :class:`TrainConfig`.
+
+Defaults are chosen for a 2-core CPU and the digging task (episodes of ~100 steps,
+rewards up to ~15): small networks, one gradient step per env step, SAC's entropy
+coefficient starting at 0.05 (SB3's 1.0 would drown a cloned policy in noise), TD3 with
+Gaussian exploration noise 0.1, PPO with short rollouts. ``TrainConfig.algo_kwargs``
+overrides any constructor argument (checked against the constructor's signature).
+"""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any
+
+import numpy as np
+
+ALGOS = ("sac", "td3", "ppo")
+
+DEFAULTS: dict[str, dict[str, Any]] = {
+    "sac": {
+        "learning_rate": 3e-4,
+        "buffer_size": 200_000,
+        "batch_size": 256,
+        "learning_starts": 1000,
+        "gamma": 0.99,
+        "ent_coef": "auto_0.05",
+        "policy_kwargs": {"net_arch": [256, 256]},
+    },
+    "td3": {
+        "learning_rate": 3e-4,
+        "buffer_size": 200_000,
+        "batch_size": 256,
+        "learning_starts": 1000,
+        "gamma": 0.99,
+        "policy_kwargs": {"net_arch": [256, 256]},
+    },
+    "ppo": {
+        "learning_rate": 3e-4,
+        "n_steps": 1024,
+        "batch_size": 128,
+        "n_epochs": 10,
+        "gamma": 0.99,
+        "policy_kwargs": {"net_arch": [128, 128]},
+    },
+}
+
+
+def algo_class(name: str):
+    if name not in ALGOS:
+        raise ValueError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGOS)}")
+    from stable_baselines3 import PPO, SAC, TD3
+
+    return {"sac": SAC, "td3": TD3, "ppo": PPO}[name]
+
+
+def check_kwargs(name: str, kwargs: dict) -> None:
+    """``ValueError`` naming the first key that ``name``'s constructor does not take."""
+    params = inspect.signature(algo_class(name).__init__).parameters
+    for key in kwargs:
+        if key not in params or key in ("self", "policy", "env"):
+            raise ValueError(f"unknown key 'algo_kwargs.{key}' for {name.upper()}")
+
+
+def make_model(name: str, env, seed: int, warm: bool, overrides: dict | None = None,
+               tensorboard_log: str | None = None):
+    """A fresh model. ``warm``: the learner starts from demonstrations or an expert, so
+    off-policy learners skip the uniform-random warm-up (``learning_starts=0``)."""
+    cls = algo_class(name)
+    kw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in DEFAULTS[name].items()}
+    if warm and name in ("sac", "td3"):
+        kw["learning_starts"] = 0
+    if name == "td3":
+        from stable_baselines3.common.noise import NormalActionNoise
+
+        n = env.action_space.shape[0]
+        kw["action_noise"] = NormalActionNoise(np.zeros(n), 0.1 * np.ones(n))
+    kw.update(overrides or {})
+    check_kwargs(name, kw)
+    return cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0,
+               tensorboard_log=tensorboard_log, **kw)
+
+
+def load_model(name: str, path, env=None):
+    return algo_class(name).load(path, env=env, device="cpu")

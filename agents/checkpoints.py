@@ -1,0 +1,120 @@
+"""Atomic checkpoints of a run: the model (and replay buffer) plus a manifest.
+
+Every file is written to a temporary name in its folder and moved into place with
+``os.replace``, so an interrupted write never leaves a truncated checkpoint; the
+manifest ``checkpoints/latest.json`` is replaced last and names the newest complete
+checkpoint. :func:`latest` validates it (``ValueError`` naming a missing or corrupt
+file), which is what ``--resume`` reads.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+import zipfile
+from collections.abc import Callable
+from pathlib import Path
+
+CKPT_DIR = "checkpoints"
+MANIFEST = "latest.json"
+KEEP = 2
+
+
+def atomic_write(path: Path, write: Callable) -> Path:
+    """Call ``write(binary_file)`` on a temporary file next to ``path``, then move it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_json(path: Path, data) -> Path:
+    return atomic_write(path, lambda f: f.write(json.dumps(data, indent=1).encode()))
+
+
+def write_text(path: Path, text: str) -> Path:
+    return atomic_write(path, lambda f: f.write(text.encode()))
+
+
+def save_model(model, path: Path) -> Path:
+    return atomic_write(path, model.save)
+
+
+def check_model_file(path: Path) -> Path:
+    """``ValueError`` naming ``path`` unless it is a readable SB3 model archive."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"checkpoint {path} does not exist")
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+            bad = z.testzip()
+    except (zipfile.BadZipFile, OSError) as err:
+        raise ValueError(f"checkpoint {path} is corrupt: {err}") from None
+    if bad is not None or "data" not in names or "policy.pth" not in names:
+        raise ValueError(f"checkpoint {path} is corrupt: not a complete SB3 model archive")
+    return path
+
+
+def save_checkpoint(model, run_dir: Path, steps: int, extra: dict | None = None) -> dict:
+    """Write the model (and replay buffer, for off-policy learners) for ``steps`` and
+    point the manifest at them; older checkpoints beyond the newest ``KEEP`` go."""
+    d = Path(run_dir) / CKPT_DIR
+    stem = f"step_{int(steps):09d}"
+    model_path = save_model(model, d / f"{stem}.zip")
+    entry = {"steps": int(steps), "model": model_path.name, "replay": None,
+             "time": time.strftime("%Y-%m-%d %H:%M:%S"), **(extra or {})}
+    if getattr(model, "replay_buffer", None) is not None:
+        from stable_baselines3.common.save_util import save_to_pkl
+
+        rp = atomic_write(d / f"{stem}_replay.pkl", lambda f: save_to_pkl(f, model.replay_buffer))
+        entry["replay"] = rp.name
+    write_json(d / MANIFEST, entry)
+    _prune(d, keep={entry["model"], entry["replay"]})
+    return entry
+
+
+def _prune(d: Path, keep: set) -> None:
+    models = sorted(d.glob("step_*.zip"))
+    for old in models[:-KEEP]:
+        if old.name in keep:
+            continue
+        old.unlink(missing_ok=True)
+        (d / old.name.replace(".zip", "_replay.pkl")).unlink(missing_ok=True)
+
+
+def latest(run_dir: Path) -> dict:
+    """The newest checkpoint of ``run_dir`` (validated): the manifest with absolute
+    ``model``/``replay`` paths."""
+    d = Path(run_dir) / CKPT_DIR
+    m = d / MANIFEST
+    if not m.is_file():
+        raise ValueError(f"no checkpoint to resume from: {m} does not exist")
+    try:
+        entry = json.loads(m.read_text())
+        steps = int(entry["steps"])
+        model = d / str(entry["model"])
+        replay = d / str(entry["replay"]) if entry.get("replay") else None
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"checkpoint manifest {m} is corrupt: {err}") from None
+    check_model_file(model)
+    if replay is not None:
+        if not replay.is_file():
+            raise ValueError(f"checkpoint replay buffer {replay} does not exist")
+        try:
+            with open(replay, "rb") as f:
+                head = f.read(2)
+        except OSError as err:
+            raise ValueError(f"checkpoint replay buffer {replay} is unreadable: {err}") from None
+        if len(head) < 2 or head[:1] != b"\x80":  # a pickle (protocol >= 2) starts so
+            raise ValueError(f"checkpoint replay buffer {replay} is corrupt")
+    return {**entry, "steps": steps, "model": model, "replay": replay}

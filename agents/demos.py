@@ -1,0 +1,268 @@
+"""Expert demonstrations: collected in parallel, stored atomically as ``.npz``.
+
+A :class:`DemoSet` holds transitions in time order with ``episode`` indices:
+``obs``/``next_obs`` ``[N, obs_dim]`` float32, ``actions`` ``[N, 4]`` float32 (the
+environment's normalised actions), ``rewards`` ``[N]``, ``dones`` ``[N]`` (the episode
+ended at this step), ``terminals`` ``[N]`` (it ended by termination, not the time limit:
+what a replay buffer bootstraps on), ``episode`` ``[N]`` int, plus per-episode
+``episode_seeds``, ``episode_success``, ``episode_kbf`` and ``episode_return``.
+
+:func:`collect` runs :class:`~agents.expert.PlannerExpert` episodes on seeded resets in a
+process pool (one env and expert per worker, a tqdm bar over episodes); :func:`save`
+writes through a temporary file and ``os.replace``; :func:`load` validates the file and
+raises ``ValueError`` naming it when it is missing, unreadable or inconsistent.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import tempfile
+import zipfile
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+ARRAYS = ("obs", "next_obs", "actions", "rewards", "dones", "terminals", "episode")
+EPISODE_ARRAYS = ("episode_seeds", "episode_success", "episode_kbf", "episode_return")
+FORMAT_VERSION = 1
+_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@dataclass(frozen=True)
+class DemoSet:
+    obs: np.ndarray
+    next_obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    dones: np.ndarray
+    terminals: np.ndarray
+    episode: np.ndarray
+    episode_seeds: np.ndarray
+    episode_success: np.ndarray
+    episode_kbf: np.ndarray
+    episode_return: np.ndarray
+    attempted: int = 0
+
+    def __len__(self) -> int:
+        return int(len(self.actions))
+
+    @property
+    def n_episodes(self) -> int:
+        return int(len(self.episode_seeds))
+
+    @property
+    def success_rate(self) -> float:
+        return float(np.mean(self.episode_success)) if self.n_episodes else 0.0
+
+    def check(self, name: str = "demonstrations") -> DemoSet:
+        """Raise ``ValueError`` (naming ``name``) unless shapes and values are consistent."""
+        n = len(self.actions)
+        if n == 0:
+            raise ValueError(f"{name}: no transitions")
+        if self.obs.ndim != 2 or self.next_obs.shape != self.obs.shape or len(self.obs) != n:
+            raise ValueError(
+                f"{name}: obs {self.obs.shape} / next_obs {self.next_obs.shape} do not match "
+                f"{n} actions"
+            )
+        if self.actions.ndim != 2 or self.actions.shape[1] != 4:
+            raise ValueError(f"{name}: actions have shape {self.actions.shape}, expected [N, 4]")
+        for k in ("rewards", "dones", "terminals", "episode"):
+            if getattr(self, k).shape != (n,):
+                raise ValueError(f"{name}: {k} has shape {getattr(self, k).shape}, expected ({n},)")
+        m = len(self.episode_seeds)
+        for k in EPISODE_ARRAYS:
+            if getattr(self, k).shape != (m,):
+                raise ValueError(f"{name}: {k} has shape {getattr(self, k).shape}, expected ({m},)")
+        if self.episode.min() < 0 or self.episode.max() >= m:
+            raise ValueError(f"{name}: episode indices outside [0, {m})")
+        for k in ("obs", "next_obs", "actions", "rewards"):
+            if not np.all(np.isfinite(getattr(self, k))):
+                raise ValueError(f"{name}: {k} holds NaN or inf")
+        if np.any(np.abs(self.actions) > 1.0 + 1e-6):
+            raise ValueError(f"{name}: actions outside [-1, 1]")
+        return self
+
+    @classmethod
+    def concat(cls, parts: list[DemoSet], attempted: int | None = None) -> DemoSet:
+        """Join episode-wise sets, renumbering episodes."""
+        out: dict[str, list] = {f.name: [] for f in fields(cls) if f.name != "attempted"}
+        offset = 0
+        for p in parts:
+            for k in ARRAYS:
+                out[k].append(getattr(p, k) + (offset if k == "episode" else 0))
+            for k in EPISODE_ARRAYS:
+                out[k].append(getattr(p, k))
+            offset += p.n_episodes
+        arrays = {k: np.concatenate(v) if v else np.zeros(0) for k, v in out.items()}
+        att = sum(p.attempted for p in parts) if attempted is None else attempted
+        return cls(**arrays, attempted=att)
+
+
+# --------------------------------------------------------------------- collection
+_WORKER: dict = {}
+
+
+def _init_worker(kinds: tuple[str, ...], expert_kwargs: dict) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    from agents.envs import make_env
+    from agents.expert import ExpertConfig, PlannerExpert
+
+    env = make_env(kinds)
+    _WORKER["env"] = env
+    _WORKER["expert"] = PlannerExpert(env, ExpertConfig(**expert_kwargs))
+
+
+def _episode(seed: int) -> dict:
+    from agents.expert import run_episode
+
+    env, expert = _WORKER["env"], _WORKER["expert"]
+    out = run_episode(env, expert, seed=seed)
+    obs = np.asarray(out["obs"], dtype=np.float32)
+    info = out["final_info"]
+    last_obs = np.asarray(out["last_obs"], dtype=np.float32)
+    n = len(obs)
+    dones = np.zeros(n, dtype=bool)
+    dones[-1] = True
+    terminals = np.zeros(n, dtype=bool)
+    terminals[-1] = out["terminated"]
+    return {
+        "seed": seed,
+        "obs": obs,
+        "next_obs": np.concatenate([obs[1:], last_obs[None]], axis=0),
+        "actions": np.asarray(out["actions"], dtype=np.float32),
+        "rewards": np.asarray(out["rewards"], dtype=np.float32),
+        "dones": dones,
+        "terminals": terminals,
+        "success": bool(info["is_success"]),
+        "kbf": float(info["kbf"]),
+        "return": float(np.sum(out["rewards"])),
+    }
+
+
+def _part(ep: dict) -> DemoSet:
+    n = len(ep["actions"])
+    return DemoSet(
+        obs=ep["obs"], next_obs=ep["next_obs"], actions=ep["actions"], rewards=ep["rewards"],
+        dones=ep["dones"], terminals=ep["terminals"], episode=np.zeros(n, dtype=np.int64),
+        episode_seeds=np.array([ep["seed"]], dtype=np.int64),
+        episode_success=np.array([ep["success"]]),
+        episode_kbf=np.array([ep["kbf"]], dtype=np.float64),
+        episode_return=np.array([ep["return"]], dtype=np.float64),
+        attempted=1,
+    )
+
+
+def collect(
+    n_episodes: int,
+    seed: int = 0,
+    kinds=("flat", "slope", "random"),
+    workers: int = 2,
+    only_success: bool = True,
+    expert: dict | None = None,
+    progress: bool = True,
+    max_attempts: int | None = None,
+) -> DemoSet:
+    """``n_episodes`` expert episodes on resets seeded ``seed, seed+1, ...`` (failed
+    episodes are skipped when ``only_success``; at most ``max_attempts`` resets, default
+    ``2 * n_episodes + 4``). ``workers <= 1`` runs in this process."""
+    from tqdm import tqdm
+
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes={n_episodes} is invalid: at least 1")
+    kinds, expert = tuple(kinds), dict(expert or {})
+    limit = max_attempts or 2 * n_episodes + 4
+    kept: list[dict] = []
+    attempted = 0
+    bar = tqdm(total=n_episodes, desc="expert demos", unit="ep", disable=not progress)
+
+    def take(ep: dict) -> None:
+        if (ep["success"] or not only_success) and len(kept) < n_episodes:
+            kept.append(ep)
+            bar.update(1)
+
+    if workers <= 1:
+        _init_worker(kinds, expert)
+        s = seed
+        while len(kept) < n_episodes and attempted < limit:
+            take(_episode(s))
+            s, attempted = s + 1, attempted + 1
+    else:
+        for var in _THREAD_VARS:  # one BLAS/OpenMP thread per worker (inherited at spawn)
+            os.environ.setdefault(var, "1")
+        ctx = mp.get_context("spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(kinds, expert)) as pool:
+            next_seed = seed
+            while len(kept) < n_episodes and attempted < limit:
+                batch = min(limit - attempted, max(n_episodes - len(kept), workers))
+                futs = [pool.submit(_episode, next_seed + i) for i in range(batch)]
+                next_seed += batch
+                attempted += batch
+                for f in as_completed(futs):
+                    take(f.result())
+    bar.close()
+    if not kept:
+        raise RuntimeError(f"the expert succeeded in none of {attempted} episodes")
+    kept.sort(key=lambda e: e["seed"])
+    return DemoSet.concat([_part(e) for e in kept], attempted=attempted).check()
+
+
+# --------------------------------------------------------------------- files
+def save(demos: DemoSet, path: str | os.PathLike) -> Path:
+    """Write ``demos`` to ``path`` (``.npz``) atomically."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            np.savez_compressed(
+                f,
+                format_version=np.array(FORMAT_VERSION),
+                attempted=np.array(demos.attempted),
+                **{k: getattr(demos, k) for k in ARRAYS + EPISODE_ARRAYS},
+            )
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load(path: str | os.PathLike) -> DemoSet:
+    """Read and validate a demonstration file; ``ValueError`` naming it otherwise."""
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"demonstration file {path} does not exist")
+    try:
+        with np.load(path, allow_pickle=False) as z:
+            missing = [k for k in ARRAYS + EPISODE_ARRAYS if k not in z.files]
+            if missing:
+                raise ValueError(f"demonstration file {path} lacks {', '.join(missing)}")
+            data = {k: np.asarray(z[k]) for k in ARRAYS + EPISODE_ARRAYS}
+            attempted = int(z["attempted"]) if "attempted" in z.files else 0
+    except ValueError as err:
+        if str(err).startswith(f"demonstration file {path}"):
+            raise
+        raise ValueError(f"demonstration file {path} is corrupt: {err}") from None
+    except (OSError, zipfile.BadZipFile, EOFError, KeyError) as err:
+        raise ValueError(f"demonstration file {path} is corrupt or unreadable: {err}") from None
+    demos = DemoSet(
+        obs=data["obs"].astype(np.float32),
+        next_obs=data["next_obs"].astype(np.float32),
+        actions=data["actions"].astype(np.float32),
+        rewards=data["rewards"].astype(np.float32),
+        dones=data["dones"].astype(bool),
+        terminals=data["terminals"].astype(bool),
+        episode=data["episode"].astype(np.int64),
+        episode_seeds=data["episode_seeds"].astype(np.int64),
+        episode_success=data["episode_success"].astype(bool),
+        episode_kbf=data["episode_kbf"].astype(np.float64),
+        episode_return=data["episode_return"].astype(np.float64),
+        attempted=attempted,
+    )
+    return demos.check(f"demonstration file {path}")

@@ -1,0 +1,329 @@
+"""Policy versus planner on the same seeded tasks; tables (Markdown, JSON) and plots.
+
+An *agent* here is anything with ``act(obs, new_episode) -> action`` bound to an
+environment: :class:`PolicyAgent` (an SB3 model, deterministic, optionally inside the
+residual wrapper) or the :class:`~agents.expert.PlannerExpert` itself. Every agent runs
+task ``i`` of terrain kind ``k`` as ``env(k).reset(seed=eval.seed + i)``, so all agents
+see identical terrains, soils, targets and starts; kinds outside the training terrains
+are marked held out.
+
+Per episode: success, termination reason, excavated (held) volume and the target volume
+(band middle x bucket volume), ``K_bf`` and whether it is in the band, cycle time
+(steps x 0.1 s), joint path length (sum of the active joints' step lengths
+``||dq||``, rad), cost (sum over steps) and per rule, and decision latency (wall ms per
+action; the planner's includes its solves, a residual policy's includes the expert's).
+
+Command line::
+
+    python -m agents.evaluate --run RUN_DIR [--episodes N] [--terrains flat,slope,random]
+    python -m agents.evaluate --model FILE.zip --algo sac [--residual] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+RULES = tuple(f"rule{k}" for k in range(1, 9))
+
+COLUMNS: tuple[tuple[str, str], ...] = (
+    ("agent", "agent"),
+    ("terrain", "terrain"),
+    ("held_out", "held out"),
+    ("episodes", "episodes"),
+    ("success_rate", "success"),
+    ("excavated_cm3", "excavated cm^3"),
+    ("target_cm3", "target cm^3"),
+    ("excavated_vs_target", "excavated / target"),
+    ("kbf", "K_bf"),
+    ("kbf_in_band", "K_bf in band"),
+    ("cycle_time_s", "cycle s"),
+    ("joint_path_rad", "joint path rad"),
+    ("mean_cost", "cost / episode"),
+    *((f"cost_{r}", f"cost {r}") for r in RULES),
+    ("latency_ms", "ms / action"),
+)
+"""(key, Markdown header) of every column of the comparison table, in order."""
+
+
+class PolicyAgent:
+    """A deterministic SB3 policy as an agent; ``residual``: its env is a
+    :class:`~agents.residual.ResidualExpert` whose expert time counts as decision time."""
+
+    def __init__(self, model, env, name: str = "policy"):
+        self.model, self.env, self.name = model, env, name
+        self._expert_s = 0.0
+
+    def act(self, obs, new_episode: bool = False):
+        a, _ = self.model.predict(obs, deterministic=True)
+        return a
+
+    def extra_time(self) -> float:
+        """Decision time spent outside ``act`` (the residual wrapper's expert), s."""
+        return float(getattr(self.env, "expert_time_s", 0.0))
+
+
+def run_episode(agent, env, seed: int, record: bool = False) -> dict:
+    """One seeded episode of ``agent`` in ``env``; metrics (and the episode record)."""
+    u = env.unwrapped
+    extra0 = agent.extra_time() if hasattr(agent, "extra_time") else 0.0
+    obs, info = env.reset(seed=seed)
+    q_prev = np.asarray(u.sim.joint_states()[0][:4], dtype=float)
+    costs = dict.fromkeys(RULES, 0.0)
+    total_cost, path, steps, think = 0.0, 0.0, 0, 0.0
+    done, first = False, True
+    while not done:
+        t0 = time.perf_counter()
+        a = agent.act(obs, first)
+        think += time.perf_counter() - t0
+        first = False
+        obs, _, term, trunc, info = env.step(a)
+        done = term or trunc
+        q = np.asarray(u.sim.joint_states()[0][:4], dtype=float)
+        path += float(np.linalg.norm(q - q_prev))
+        q_prev = q
+        steps += 1
+        total_cost += info["cost"]
+        for r in RULES:
+            costs[r] += info[f"cost_{r}"]
+    if hasattr(agent, "extra_time"):
+        think += agent.extra_time() - extra0
+    vb = u.cfg.robot.bucket.volume
+    lo, hi = info["target_lo"], info["target_hi"]
+    out = {
+        "seed": int(seed),
+        "terrain": info["terrain_kind"],
+        "success": bool(info["is_success"]),
+        "reason": info["terminated_reason"],
+        "excavated_cm3": 1e6 * float(info["excavated_volume"]),
+        "target_cm3": 1e6 * 0.5 * (lo + hi) * vb,
+        "kbf": float(info["kbf"]),
+        "target": [float(lo), float(hi)],
+        "kbf_in_band": bool(lo <= info["kbf"] <= hi),
+        "cycle_time_s": steps * float(u.cfg.dt),
+        "joint_path_rad": path,
+        "cost": total_cost,
+        **{f"cost_{r}": v for r, v in costs.items()},
+        "steps": steps,
+        "latency_ms": 1e3 * think / max(steps, 1),
+    }
+    if record:
+        out["record"] = u.episode_record()
+    return out
+
+
+def summarise(episodes: list[dict], agent: str, terrain: str, held_out: bool) -> dict:
+    e = episodes
+    def m(key):
+        return float(np.mean([x[key] for x in e])) if e else float("nan")
+
+    exc, tgt = m("excavated_cm3"), m("target_cm3")
+    return {
+        "agent": agent, "terrain": terrain, "held_out": held_out, "episodes": len(e),
+        "success_rate": m("success"), "excavated_cm3": exc, "target_cm3": tgt,
+        "excavated_vs_target": float(np.mean([x["excavated_cm3"] / x["target_cm3"] for x in e])),
+        "kbf": m("kbf"), "kbf_in_band": m("kbf_in_band"), "cycle_time_s": m("cycle_time_s"),
+        "joint_path_rad": m("joint_path_rad"), "mean_cost": m("cost"),
+        **{f"cost_{r}": m(f"cost_{r}") for r in RULES},
+        "latency_ms": m("latency_ms"),
+    }
+
+
+def evaluate_agents(agents: dict, kinds, episodes: int, seed: int, train_kinds,
+                    record: int = 0, progress: bool = True) -> dict:
+    """Run every agent (``name -> (agent, env_for_kind)``, ``env_for_kind(kind) -> env``
+    or a dict of envs) on ``episodes`` tasks per kind; returns rows, episodes, records."""
+    from tqdm import tqdm
+
+    rows, eps, records = [], {}, {}
+    total = len(agents) * len(kinds) * episodes
+    bar = tqdm(total=total, desc="evaluation", unit="ep", disable=not progress)
+    for name, (make_agent, make_env) in agents.items():
+        eps[name] = []
+        for kind in kinds:
+            env = make_env(kind)
+            agent = make_agent(env)
+            kind_eps = []
+            for i in range(episodes):
+                ep = run_episode(agent, env, seed + i, record=i < record)
+                if "record" in ep:
+                    records[(name, kind, seed + i)] = ep.pop("record")
+                kind_eps.append(ep)
+                bar.update(1)
+            env.close()
+            eps[name] += kind_eps
+            rows.append(summarise(kind_eps, name, kind, kind not in train_kinds))
+        rows.append(summarise(eps[name], name, "all", False))
+    bar.close()
+    return {"rows": rows, "episodes": eps, "records": records}
+
+
+# --------------------------------------------------------------------- tables
+def _fmt(key: str, v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else ""
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if key in ("success_rate", "kbf_in_band"):
+            return f"{100 * v:.0f}%"
+        if key == "latency_ms":
+            return f"{v:.3g}"
+        return f"{v:.3f}" if abs(v) < 100 else f"{v:.0f}"
+    return str(v)
+
+
+def markdown(rows: list[dict], columns=COLUMNS) -> str:
+    head = "| " + " | ".join(h for _, h in columns) + " |"
+    sep = "|" + "|".join("---" for _ in columns) + "|"
+    body = ["| " + " | ".join(_fmt(k, r.get(k, "")) for k, _ in columns) + " |" for r in rows]
+    return "\n".join([head, sep, *body])
+
+
+SHORT = (("agent", "agent"), ("terrain", "terrain"), ("held_out", "held out"),
+         ("success_rate", "success"), ("excavated_vs_target", "excav/target"), ("kbf", "K_bf"),
+         ("cycle_time_s", "cycle s"), ("joint_path_rad", "joint rad"),
+         ("mean_cost", "cost/ep"), ("latency_ms", "ms/action"))
+"""The columns printed on the terminal (the files hold all of :data:`COLUMNS`)."""
+
+
+def write_results(out_dir: Path, result: dict, meta: dict) -> dict:
+    """``results.json`` (rows, per-episode metrics, meta) and ``results.md``."""
+    from agents.checkpoints import write_json, write_text
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data = {"meta": meta, "columns": [k for k, _ in COLUMNS], "rows": result["rows"],
+            "episodes": result["episodes"]}
+    write_json(out_dir / "results.json", data)
+    md = [f"# Evaluation: {meta.get('title', 'policy vs planner')}", ""]
+    md += [f"- {k}: {v}" for k, v in meta.items() if k != "title"]
+    md += ["", markdown(result["rows"]), "",
+           "Success: the bucket left the soil holding > 10% of its volume, heading up, with "
+           "K_bf in the target band. Cost: the eight rules' per-step costs summed over the "
+           "episode. ms/action: wall time per decision (the planner's includes its solves).",
+           ""]
+    write_text(out_dir / "results.md", "\n".join(md))
+    return data
+
+
+# --------------------------------------------------------------------- CLI
+def _policy_agents(model, algo_name, residual: bool, scale: float, expert_cfg, name: str):
+    from agents.envs import EnvFactory
+
+    def make_env(kind):
+        return EnvFactory((kind,), scale if residual else None,
+                          expert_cfg if residual else None)()
+
+    return name, (lambda env: PolicyAgent(model, env, name), make_env)
+
+
+def planner_agent(expert_cfg: dict | None = None):
+    from agents.envs import make_env
+    from agents.expert import ExpertConfig, PlannerExpert
+
+    cfg = ExpertConfig(**(expert_cfg or {}))
+    return "planner", (lambda env: PlannerExpert(env, cfg), lambda kind: make_env((kind,)))
+
+
+def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progress=True,
+                 out_dir: Path | None = None, print_table: bool = True) -> dict:
+    """Evaluate a run folder's final model (and its warm-start policy, when saved)
+    against the planner; writes ``evaluation/`` in the run folder."""
+    from agents import plots
+    from agents.algos import load_model
+    from agents.checkpoints import check_model_file
+    from agents.config import load
+
+    run_dir = Path(run_dir)
+    cfg = load(run_dir / "config.yaml")
+    kinds = tuple(kinds or cfg.eval.terrains)
+    episodes = episodes or cfg.eval.episodes
+    residual = cfg.warmstart == "residual"
+    expert = dict(cfg.expert)
+    agents = {}
+    models = [("final_model.zip", f"{cfg.algo}+{cfg.warmstart}")]
+    if (run_dir / "warmstart_model.zip").is_file():
+        models.append(("warmstart_model.zip", f"{cfg.warmstart} only (before RL)"))
+    for fname, label in models:
+        path = check_model_file(run_dir / fname)
+        model = load_model(cfg.algo, path)
+        name, spec = _policy_agents(model, cfg.algo, residual, cfg.residual_scale, expert, label)
+        agents[name] = spec
+    name, spec = planner_agent(expert)
+    agents[name] = spec
+    res = evaluate_agents(agents, kinds, episodes, cfg.eval.seed, cfg.train_terrains,
+                          record=cfg.eval.plot_paths, progress=progress)
+    out_dir = Path(out_dir or run_dir / "evaluation")
+    meta = {"title": f"{cfg.algo} + {cfg.warmstart} vs planner", "run": str(run_dir),
+            "episodes_per_terrain": episodes, "eval_seed": cfg.eval.seed,
+            "train_terrains": list(cfg.train_terrains), "held_out": list(cfg.held_out)}
+    data = write_results(out_dir, res, meta)
+    plots.bucket_paths(res["records"], out_dir)
+    curve = run_dir / "learning_curve.json"
+    if curve.is_file():
+        plots.learning_curves({f"{cfg.algo}+{cfg.warmstart}": json.loads(curve.read_text())},
+                              out_dir / "learning_curve.png")
+    if print_table:
+        print(markdown(data["rows"], SHORT))
+    return data
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n")[0])
+    g = p.add_mutually_exclusive_group(required=True)
+    g.add_argument("--run", type=Path, help="a run folder of train.py")
+    g.add_argument("--model", type=Path, help="an SB3 model file (.zip)")
+    p.add_argument("--algo", choices=("sac", "td3", "ppo"), help="algorithm of --model")
+    p.add_argument("--residual", action="store_true", help="--model acts in the residual wrapper")
+    p.add_argument("--episodes", type=int, default=None, help="tasks per terrain kind")
+    p.add_argument("--terrains", default=None, help="comma-separated kinds (flat,slope,random)")
+    p.add_argument("--seed", type=int, default=100_000, help="first task seed (--model)")
+    p.add_argument("--out", type=Path, default=None, help="output folder")
+    a = p.parse_args(argv)
+    try:
+        kinds = tuple(a.terrains.split(",")) if a.terrains else None
+        if kinds:
+            from agents.envs import terrain_kwargs
+
+            for k in kinds:
+                terrain_kwargs((k,))
+        if a.episodes is not None and a.episodes < 1:
+            raise ValueError(f"--episodes={a.episodes} is invalid: at least 1")
+        if a.run is not None:
+            if not (a.run / "config.yaml").is_file():
+                raise ValueError(f"{a.run} is not a run folder (no config.yaml)")
+            evaluate_run(a.run, a.episodes, kinds, out_dir=a.out)
+            return 0
+        if a.algo is None:
+            raise ValueError("--model needs --algo")
+        return _evaluate_model(a, kinds)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+
+
+def _evaluate_model(a, kinds) -> int:
+    from agents import plots
+    from agents.algos import load_model
+    from agents.checkpoints import check_model_file
+
+    model = load_model(a.algo, check_model_file(a.model))
+    kinds = kinds or ("flat", "slope", "random")
+    agents = dict([_policy_agents(model, a.algo, a.residual, 0.3, {}, a.model.stem),
+                   planner_agent()])
+    res = evaluate_agents(agents, kinds, a.episodes or 8, a.seed, (), record=3)
+    out = a.out or a.model.parent / f"{a.model.stem}_evaluation"
+    data = write_results(out, res, {"title": f"{a.model.name} vs planner", "model": str(a.model)})
+    plots.bucket_paths(res["records"], out)
+    print(markdown(data["rows"], SHORT))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

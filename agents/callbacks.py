@@ -67,8 +67,8 @@ class LearningCurve(BaseCallback):
         self.points = list(points or [])
         self.t0 = time.perf_counter()
 
-    def record(self, steps: int) -> dict:
-        p = {"steps": int(steps), **self.evaluate(self.model),
+    def record(self, steps: int, model=None) -> dict:
+        p = {"steps": int(steps), **self.evaluate(model if model is not None else self.model),
              "wall_s": round(time.perf_counter() - self.t0, 2)}
         self.points.append(p)
         write_json(self.path, self.points)
@@ -86,37 +86,76 @@ class LearningCurve(BaseCallback):
         return True
 
 
-class BCRegulariser(BaseCallback):
-    """One behaviour-cloning step on the demonstrations per env step while RL trains,
-    weighted by ``weight`` decaying linearly to 0 over ``steps`` env steps: it keeps the
-    actor near the expert while the critic is still inaccurate (SAC/TD3 only)."""
+class ActorGuard(BaseCallback):
+    """Keep a warm-started SAC/TD3 actor near the expert while RL fine-tunes it.
 
-    def __init__(self, demos, weight: float, steps: int, batch_size: int = 256, seed: int = 0):
+    It wraps the actor optimizer's ``step`` (SB3 calls it right after back-propagating
+    the actor loss ``-Q(s, pi(s))`` (+ SAC's entropy term)):
+
+    * for the first ``freeze`` env steps the step is skipped: the critic learns the
+      cloned policy's real values (failures included) before the actor follows it;
+    * with ``alpha > 0`` the gradient becomes TD3+BC's (Fujimoto & Gu, 2021):
+      ``lambda * grad(actor loss) + grad(MSE(pi(s_d), a_d))`` on a batch of
+      demonstrations, ``lambda = alpha / mean |Q(s_d, pi(s_d))|``, in one Adam step
+      (two separate steps would not weigh the terms: Adam normalises each);
+    * the step uses the learning rate times ``lr_scale``.
+    """
+
+    def __init__(self, demos=None, alpha: float = 0.0, freeze: int = 0, lr_scale: float = 1.0,
+                 batch_size: int = 256, seed: int = 0):
         super().__init__()
-        self.demos, self.weight, self.steps = demos, float(weight), int(steps)
+        self.demos, self.alpha = demos, float(alpha)
+        self.freeze, self.lr_scale = int(freeze), float(lr_scale)
         self.batch_size = int(batch_size)
         self.rng = np.random.default_rng(seed)
 
     def _on_training_start(self) -> None:
-        pol = self.model.policy
-        self.obs = torch.as_tensor(self.demos.obs, dtype=torch.float32)
-        self.target = torch.as_tensor(
-            np.clip(pol.scale_action(self.demos.actions.astype(np.float32)), -1, 1),
-            dtype=torch.float32)
-        self.kind = type(self.model).__name__.lower()[:3]
+        model = self.model
+        self.kind = type(model).__name__.lower()[:3]
+        if self.demos is not None and self.alpha > 0:
+            pol = model.policy
+            self.obs = torch.as_tensor(self.demos.obs, dtype=torch.float32)
+            self.target = torch.as_tensor(
+                np.clip(pol.scale_action(self.demos.actions.astype(np.float32)), -1, 1),
+                dtype=torch.float32)
+        opt = model.actor.optimizer
+        orig = type(opt).step.__get__(opt)
+        guard = self
+
+        def step(*args, **kwargs):
+            if guard.model.num_timesteps < guard.freeze:
+                return None
+            if guard.demos is not None and guard.alpha > 0:
+                guard._add_bc_gradient()
+            saved = [g["lr"] for g in opt.param_groups]
+            for g in opt.param_groups:
+                g["lr"] = g["lr"] * guard.lr_scale
+            try:
+                return orig(*args, **kwargs)
+            finally:
+                for g, lr in zip(opt.param_groups, saved, strict=True):
+                    g["lr"] = lr
+
+        opt.step = step
+
+    def _add_bc_gradient(self) -> None:
+        model = self.model
+        actor = model.actor
+        idx = torch.as_tensor(self.rng.integers(len(self.obs), size=self.batch_size))
+        obs, target = self.obs[idx], self.target[idx]
+        pred = actor(obs, deterministic=True) if self.kind == "sac" else actor(obs)
+        with torch.no_grad():
+            q = model.critic.q1_forward(obs, pred).abs().mean().clamp_min(1e-3)
+            lam = self.alpha / float(q)
+        for p in actor.parameters():
+            if p.grad is not None:
+                p.grad.mul_(lam)
+        torch.nn.functional.mse_loss(pred, target).backward()
+
+    def _on_training_end(self) -> None:
+        opt = self.model.actor.optimizer
+        if "step" in vars(opt):
+            del opt.step
 
     def _on_step(self) -> bool:
-        w = self.weight * max(0.0, 1.0 - self.model.num_timesteps / max(self.steps, 1))
-        if w <= 0 or self.kind not in ("sac", "td3"):
-            return True
-        idx = torch.as_tensor(self.rng.integers(len(self.obs), size=self.batch_size))
-        actor = self.model.actor
-        if self.kind == "sac":
-            pred = actor(self.obs[idx], deterministic=True)
-        else:
-            pred = actor(self.obs[idx])
-        loss = w * torch.nn.functional.mse_loss(pred, self.target[idx])
-        actor.optimizer.zero_grad()
-        loss.backward()
-        actor.optimizer.step()
         return True

@@ -45,9 +45,11 @@ class BCConfig:
     leave it); ``critic_steps``: critic-only updates on the demo-filled replay buffer;
     ``dagger_rounds``/``dagger_episodes``/``dagger_beta``: DAgger rounds after cloning
     (episodes per round, probability an episode is driven by the expert);
-    ``reg_weight``/``reg_steps``: while RL trains, one extra cloning step on the
-    demonstrations per env step, its loss weighted by ``reg_weight`` decaying linearly
-    to 0 over ``reg_steps`` env steps (0: off).
+    ``reg_alpha``: while RL trains, the actor's gradient is TD3+BC's with this alpha
+    (behaviour cloning on the demonstrations weighed against the normalised Q term;
+    0: off); ``freeze_steps``/``actor_lr_scale``: the actor's optimizer step is skipped
+    for the first ``freeze_steps`` RL steps and then taken at ``actor_lr_scale`` x the
+    learning rate (SAC/TD3 warm starts; see :class:`agents.callbacks.ActorGuard`).
     """
 
     epochs: int = 200
@@ -59,8 +61,9 @@ class BCConfig:
     dagger_rounds: int = 0
     dagger_episodes: int = 8
     dagger_beta: float = 0.3
-    reg_weight: float = 1.0
-    reg_steps: int = 0
+    reg_alpha: float = 0.0
+    freeze_steps: int = 0
+    actor_lr_scale: float = 1.0
 
     def __post_init__(self) -> None:
         _int_min("bc.epochs", self.epochs, 0)
@@ -74,8 +77,10 @@ class BCConfig:
         _int_min("bc.dagger_episodes", self.dagger_episodes, 1)
         if not 0.0 <= self.dagger_beta <= 1.0:
             raise ValueError(f"bc.dagger_beta={self.dagger_beta!r} is invalid: allowed [0, 1]")
-        _finite("bc.reg_weight", self.reg_weight)
-        _int_min("bc.reg_steps", self.reg_steps, 0)
+        if not (isinstance(self.reg_alpha, int | float) and self.reg_alpha >= 0):
+            raise ValueError(f"bc.reg_alpha={self.reg_alpha!r} is invalid: a number >= 0")
+        _int_min("bc.freeze_steps", self.freeze_steps, 0)
+        _pos("bc.actor_lr_scale", self.actor_lr_scale)
 
 
 @dataclass(frozen=True)

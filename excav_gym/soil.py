@@ -327,13 +327,14 @@ class _FeeTable:
         self.k_lo, self.k_hi = k_lo, k_hi
 
     def row(self, k: int) -> list[float]:
+        """Rake row ``k`` on the ``_DEPTHS`` nodes, as a list."""
         r = self.rows[k]
         if r is None:
             r = self.rows[k] = self.per[k].tolist()
         return r
 
 
-_ROWS = np.arange(_ALPHA_DEG.size)
+_ROW_STARTS = _BETA_DEG.size * np.arange(_ALPHA_DEG.size)  # flat index of each rake row
 
 
 @lru_cache(maxsize=64)
@@ -370,12 +371,12 @@ def _fee_table(params: SoilParams) -> _FeeTable:
     count = np.maximum(k_g, k_c) + 1 - lo
     start = np.zeros_like(count)
     np.cumsum(count[:-1], out=start[1:])
-    rows = np.repeat(_ROWS, count)
-    cols = np.arange(rows.size) + np.repeat(lo - start, count)
-    g = n_g[rows, cols]
+    # flat indices of the brackets, rake after rake
+    flat = np.arange(start[-1] + count[-1]) + np.repeat(_ROW_STARTS + lo - start, count)
+    g = n_g.take(flat)
     per = np.multiply.outer(params.unit_weight * _DEPTHS, g)
     if params.cohesion > 0:
-        per += params.cohesion * n_c[rows, cols]
+        per += params.cohesion * n_c.take(flat)
     if params.surcharge > 0:
         per += params.surcharge * (2.0 * g)
     table = np.minimum.reduceat(per, start, axis=1).T

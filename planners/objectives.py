@@ -46,12 +46,17 @@ class Objective:
     as one smooth (KS) constraint per joint and sign over ``"all"`` samples, per
     ``"segment"``, or one row per sample (``"none"``): fewer rows make SLSQP faster, but
     one KS over the whole path is too blunt when those limits are active (minimum time).
+    ``warm_start``: solve this (fast) objective first and start from its result;
+    ``rescale_time``: then scale all intervals uniformly until the fastest sample meets
+    its limit (the path, and so every path constraint, is unchanged by that).
     """
 
     fn: Callable
     scale: float = 1.0
     trust_region: bool = False
     aggregate_limits: str = "all"
+    warm_start: str | None = None
+    rescale_time: bool = False
 
     def __call__(self, ev) -> tuple[float, np.ndarray]:
         return self.fn(ev)
@@ -59,6 +64,9 @@ class Objective:
 
 OBJECTIVES: dict[str, Objective] = {
     "length": Objective(joint_length, scale=1.0),
-    "time": Objective(total_time, scale=0.05, trust_region=True, aggregate_limits="none"),
+    "time": Objective(
+        total_time, scale=0.05, trust_region=True, aggregate_limits="none",
+        warm_start="length", rescale_time=True,
+    ),
 }
 """Objective name -> :class:`Objective`; the command line's ``--objective`` choices."""

@@ -283,14 +283,20 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
     checker = check_setting(setting, req)
     # feasibility first (a few iterations), then the objective from that feasible point
     xf, it0, _, _ = optimise(req, setting, layout, x0, req.per_segment, objective="none", **kw)
-    if (req.objective if kw.get("objective") is None else kw["objective"]) == "time" and (
-        req.finish_time is None and not kw.get("fixed_dt")
-    ):
+    name = req.objective if kw.get("objective") is None else kw["objective"]
+    spec = OBJECTIVES[name]
+    free_time = req.finish_time is None and not kw.get("fixed_dt")
+    if spec.warm_start is not None:
+        wkw = {**kw, "objective": spec.warm_start}
+        xw, itw, okw, _ = optimise(req, setting, layout, xf, req.per_segment, trust=False, **wkw)
+        it0 += itw
+        if okw and _violation_of(setting, layout, req, xw) <= 1e-6:
+            xf = xw
+    if spec.rescale_time and free_time:
         xf = rescale_time(setting, layout, xf, req)
     # plain SLSQP is fast when it converges; if it leaves the feasible set, redo the
     # objective phase inside the trust region from the same feasible point
-    name = req.objective if kw.get("objective") is None else kw["objective"]
-    plain = not OBJECTIVES[name].trust_region
+    plain = not spec.trust_region
     x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, trust=not plain, **kw)
     it += it0
     chk = _check_x(checker, req, layout, x)
@@ -309,6 +315,11 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
             x, ok, chk = x2, ok2, chk2
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
     return Attempt(x, f, it, ok, chk, msg)
+
+
+def _violation_of(setting: Setting, layout: Layout, req: PlanRequest, x: np.ndarray) -> float:
+    """Largest violation of the optimizer's own inequality constraints at ``x``."""
+    return max(0.0, -float(np.min(Problem(layout, setting, req.per_segment).inequalities(x)[0])))
 
 
 def rescale_time(setting: Setting, layout: Layout, x: np.ndarray, req: PlanRequest) -> np.ndarray:

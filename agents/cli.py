@@ -1,0 +1,100 @@
+"""``train.py``'s command line: parse, validate, run. Bad input -> one line, exit 2.
+
+With no arguments it runs the built-in default job (:class:`agents.config.TrainConfig`
+defaults): collect a small expert demonstration set, warm-start SAC from it (behaviour
+cloning + demonstrations in the replay buffer), train, evaluate against the planner on
+seeded tasks including a held-out terrain kind, and print the comparison table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from agents.algos import ALGOS
+from agents.warmstart import WARM_STARTS
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str):  # one line, exit code 2 (argparse prints usage too)
+        print(f"{self.prog}: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def parser(prog: str = "train.py") -> argparse.ArgumentParser:
+    p = _Parser(prog=prog, description=__doc__.split("\n")[0],
+                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--algo", choices=ALGOS, default=None, help="RL algorithm (default: sac)")
+    p.add_argument("--warmstart", choices=tuple(WARM_STARTS), default=None,
+                   help="warm-start mode (default: bc+demos)")
+    p.add_argument("--timesteps", type=int, default=None, help="env steps of RL training")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel training environments")
+    p.add_argument("--seed", type=int, default=None, help="seed of the run")
+    p.add_argument("--config", type=Path, default=None, help="YAML file over the defaults")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<name>)")
+    p.add_argument("--resume", action="store_true", help="continue --out from its newest checkpoint")
+    p.add_argument("--demos", type=Path, default=None, help="use this demonstration file (.npz)")
+    p.add_argument("--demo-episodes", type=int, default=None, help="expert episodes to collect")
+    p.add_argument("--eval-episodes", type=int, default=None, help="evaluation tasks per terrain")
+    return p
+
+
+def _positive(name: str, v) -> None:
+    if v is not None and v <= 0:
+        raise ValueError(f"--{name}={v} is invalid: it must be a positive integer")
+
+
+def build_config(a: argparse.Namespace):
+    """Defaults < ``--config`` YAML < flags."""
+    from agents.config import TrainConfig, from_mapping, load, merge, to_dict
+
+    _positive("timesteps", a.timesteps)
+    _positive("n-envs", a.n_envs)
+    _positive("demo-episodes", a.demo_episodes)
+    _positive("eval-episodes", a.eval_episodes)
+    if a.seed is not None and a.seed < 0:
+        raise ValueError(f"--seed={a.seed} is invalid: it must be >= 0")
+    cfg = load(a.config) if a.config is not None else TrainConfig()
+    over: dict = {k: v for k, v in (("algo", a.algo), ("warmstart", a.warmstart),
+                                    ("timesteps", a.timesteps), ("n_envs", a.n_envs),
+                                    ("seed", a.seed)) if v is not None}
+    demos = {k: v for k, v in (("file", str(a.demos) if a.demos else None),
+                               ("episodes", a.demo_episodes)) if v is not None}
+    if demos:
+        over["demos"] = demos
+    if a.eval_episodes is not None:
+        over["eval"] = {"episodes": a.eval_episodes}
+    if not over:
+        return cfg
+    return from_mapping(TrainConfig, merge(to_dict(cfg), over))
+
+
+def main(argv=None) -> int:
+    from agents.train import UsageError, execute, prepare, resumed_config
+
+    a = parser().parse_args(argv)
+    command = ["train.py", *(sys.argv[1:] if argv is None else argv)]
+    try:
+        if a.resume:
+            if a.config is not None:
+                raise UsageError("--config cannot be given with --resume (the run folder "
+                                 "holds its configuration)")
+            _positive("timesteps", a.timesteps)
+            _positive("n-envs", a.n_envs)
+            if a.out is None:
+                raise UsageError("--resume needs --out RUN_DIR (the run folder to continue)")
+            cfg = resumed_config(a.out, {"algo": a.algo, "warmstart": a.warmstart,
+                                         "seed": a.seed, "timesteps": a.timesteps,
+                                         "n_envs": a.n_envs})
+        else:
+            cfg = build_config(a)
+        plan = prepare(cfg, a.out, a.resume, command)
+    except ValueError as err:
+        msg = str(err).splitlines()[0] if str(err) else type(err).__name__
+        print(f"train.py: error: {msg}", file=sys.stderr)
+        return 2
+    return execute(plan)
+
+
+__all__ = ["build_config", "main", "parser"]

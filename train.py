@@ -1,0 +1,3 @@
+from agents.cli import main
+if __name__ == "__main__":
+    raise SystemExit(main())

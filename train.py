@@ -1,3 +1,4 @@
 from agents.cli import main
+
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -62,9 +62,10 @@ def check_kwargs(name: str, kwargs: dict) -> None:
 
 
 def make_model(name: str, env, seed: int, warm: bool, overrides: dict | None = None,
-               tensorboard_log: str | None = None):
+               tensorboard_log: str | None = None, noise: float = 0.1):
     """A fresh model. ``warm``: the learner starts from demonstrations or an expert, so
-    off-policy learners skip the uniform-random warm-up (``learning_starts=0``)."""
+    off-policy learners skip the uniform-random warm-up (``learning_starts=0``);
+    ``noise``: TD3's Gaussian exploration noise (std, in scaled action units)."""
     cls = algo_class(name)
     kw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in DEFAULTS[name].items()}
     if warm and name in ("sac", "td3"):
@@ -73,7 +74,7 @@ def make_model(name: str, env, seed: int, warm: bool, overrides: dict | None = N
         from stable_baselines3.common.noise import NormalActionNoise
 
         n = env.action_space.shape[0]
-        kw["action_noise"] = NormalActionNoise(np.zeros(n), 0.1 * np.ones(n))
+        kw["action_noise"] = NormalActionNoise(np.zeros(n), noise * np.ones(n))
     kw.update(overrides or {})
     check_kwargs(name, kw)
     return cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0,

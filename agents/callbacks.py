@@ -59,19 +59,34 @@ class Checkpointer(BaseCallback):
 
 class LearningCurve(BaseCallback):
     """Every ``every`` env steps: ``evaluate(model) -> dict`` (success rate, cost, ...)
-    appended to ``points`` and written to ``path`` (JSON), and logged."""
+    appended to ``points`` and written to ``path`` (JSON), and logged. With ``best``
+    (a path), the model of the best point so far (highest success, then lowest cost)
+    is saved there: model selection on the curve's validation tasks, which are not the
+    final evaluation's tasks."""
 
-    def __init__(self, evaluate, every: int, path: Path, points: list | None = None):
+    def __init__(self, evaluate, every: int, path: Path, points: list | None = None,
+                 best: Path | None = None):
         super().__init__()
         self.evaluate, self.every, self.path = evaluate, int(every), Path(path)
         self.points = list(points or [])
+        self.best = Path(best) if best is not None else None
         self.t0 = time.perf_counter()
 
+    @staticmethod
+    def _key(p: dict) -> tuple:
+        return (p["success_rate"], -p["mean_cost"])
+
     def record(self, steps: int, model=None) -> dict:
-        p = {"steps": int(steps), **self.evaluate(model if model is not None else self.model),
+        model = model if model is not None else self.model
+        p = {"steps": int(steps), **self.evaluate(model),
              "wall_s": round(time.perf_counter() - self.t0, 2)}
+        better = not self.points or self._key(p) > max(self._key(q) for q in self.points)
         self.points.append(p)
         write_json(self.path, self.points)
+        if self.best is not None and better:
+            from agents.checkpoints import save_model
+
+            save_model(model, self.best)
         return p
 
     def _on_step(self) -> bool:
@@ -96,7 +111,8 @@ class ActorGuard(BaseCallback):
       cloned policy's real values (failures included) before the actor follows it;
     * with ``alpha > 0`` the gradient becomes TD3+BC's (Fujimoto & Gu, 2021):
       ``lambda * grad(actor loss) + grad(MSE(pi(s_d), a_d))`` on a batch of
-      demonstrations, ``lambda = alpha / mean |Q(s_d, pi(s_d))|``, in one Adam step
+      demonstrations, ``lambda = alpha / max(mean |Q(s_d, pi(s_d))|, 1)`` (the floor:
+      a young critic's near-zero Q would blow lambda up), in one Adam step
       (two separate steps would not weigh the terms: Adam normalises each);
     * the step uses the learning rate times ``lr_scale``.
     """
@@ -145,7 +161,7 @@ class ActorGuard(BaseCallback):
         obs, target = self.obs[idx], self.target[idx]
         pred = actor(obs, deterministic=True) if self.kind == "sac" else actor(obs)
         with torch.no_grad():
-            q = model.critic.q1_forward(obs, pred).abs().mean().clamp_min(1e-3)
+            q = model.critic.q1_forward(obs, pred).abs().mean().clamp_min(1.0)
             lam = self.alpha / float(q)
         for p in actor.parameters():
             if p.grad is not None:

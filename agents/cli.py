@@ -1,9 +1,10 @@
 """``train.py``'s command line: parse, validate, run. Bad input -> one line, exit 2.
 
 With no arguments it runs the built-in default job (:class:`agents.config.TrainConfig`
-defaults): collect a small expert demonstration set, warm-start SAC from it (behaviour
-cloning + demonstrations in the replay buffer), train, evaluate against the planner on
-seeded tasks including a held-out terrain kind, and print the comparison table.
+defaults): collect 60 expert demonstrations, warm-start TD3 from them (behaviour cloning
++ demonstrations in the replay buffer + a critic-only warm-up), train 10k env steps with
+the actor guarded (:class:`agents.callbacks.ActorGuard`), evaluate against the planner
+on seeded tasks including a held-out terrain kind, and print the comparison table.
 """
 
 from __future__ import annotations
@@ -23,16 +24,18 @@ class _Parser(argparse.ArgumentParser):
 
 
 def parser(prog: str = "train.py") -> argparse.ArgumentParser:
-    p = _Parser(prog=prog, description=__doc__.split("\n")[0],
-                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    p.add_argument("--algo", choices=ALGOS, default=None, help="RL algorithm (default: sac)")
+    p = _Parser(prog=prog, description=(
+        "Warm-start an SB3 agent from the excavation planner, train it and evaluate it "
+        "against the planner. With no arguments: the built-in default job "
+        "(configs/default.yaml)."))
+    p.add_argument("--algo", choices=ALGOS, default=None, help="RL algorithm (default: td3)")
     p.add_argument("--warmstart", choices=tuple(WARM_STARTS), default=None,
                    help="warm-start mode (default: bc+demos)")
-    p.add_argument("--timesteps", type=int, default=None, help="env steps of RL training")
-    p.add_argument("--n-envs", type=int, default=None, help="parallel training environments")
-    p.add_argument("--seed", type=int, default=None, help="seed of the run")
+    p.add_argument("--timesteps", type=int, default=None, help="env steps of RL training (default: 10000)")
+    p.add_argument("--n-envs", type=int, default=None, help="parallel training environments (default: 1)")
+    p.add_argument("--seed", type=int, default=None, help="seed of the run (default: 0)")
     p.add_argument("--config", type=Path, default=None, help="YAML file over the defaults")
-    p.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<name>)")
+    p.add_argument("--out", type=Path, default=None, help="run folder (default: runs/<algo>-<warmstart>-seed<N>-<time>)")
     p.add_argument("--resume", action="store_true", help="continue --out from its newest checkpoint")
     p.add_argument("--demos", type=Path, default=None, help="use this demonstration file (.npz)")
     p.add_argument("--demo-episodes", type=int, default=None, help="expert episodes to collect")

@@ -25,7 +25,7 @@ class DemoConfig:
     ``seed`` (on the training terrains), collected by ``workers`` processes; or read
     from ``file`` (a ``.npz`` from :func:`agents.demos.save`) instead."""
 
-    episodes: int = 40
+    episodes: int = 60
     workers: int = 2
     seed: int = 1000
     file: str | None = None
@@ -61,9 +61,9 @@ class BCConfig:
     dagger_rounds: int = 0
     dagger_episodes: int = 8
     dagger_beta: float = 0.3
-    reg_alpha: float = 0.0
-    freeze_steps: int = 0
-    actor_lr_scale: float = 1.0
+    reg_alpha: float = 0.05
+    freeze_steps: int = 2000
+    actor_lr_scale: float = 0.1
 
     def __post_init__(self) -> None:
         _int_min("bc.epochs", self.epochs, 0)
@@ -95,7 +95,7 @@ class EvalConfig:
     seed: int = 100_000
     terrains: tuple[str, ...] = ("flat", "slope", "random")
     every: int = 2000
-    curve_episodes: int = 8
+    curve_episodes: int = 10
     plot_paths: int = 3
 
     def __post_init__(self) -> None:
@@ -116,10 +116,11 @@ class TrainConfig:
     (subprocesses when > 1); ``seed``: the run's seed (model, envs); ``train_terrains``:
     terrain kinds the agent trains on; ``checkpoint_every``: env steps between
     checkpoints; ``residual_scale``: the residual mode's correction bound;
+    ``td3_noise``: TD3's Gaussian exploration noise (std in scaled action units);
     ``algo_kwargs``: SB3 constructor overrides; ``expert``: :class:`ExpertConfig` fields.
     """
 
-    algo: str = "sac"
+    algo: str = "td3"
     warmstart: str = "bc+demos"
     timesteps: int = 10_000
     n_envs: int = 1
@@ -127,6 +128,7 @@ class TrainConfig:
     train_terrains: tuple[str, ...] = ("flat", "slope")
     checkpoint_every: int = 2000
     residual_scale: float = 0.3
+    td3_noise: float = 0.02
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     expert: dict[str, Any] = field(default_factory=dict)
     demos: DemoConfig = field(default_factory=DemoConfig)
@@ -148,6 +150,8 @@ class TrainConfig:
         _int_min("checkpoint_every", self.checkpoint_every, 1)
         if not (isinstance(self.residual_scale, int | float) and 0 < self.residual_scale <= 2):
             raise ValueError(f"residual_scale={self.residual_scale!r} is invalid: allowed (0, 2]")
+        if not (isinstance(self.td3_noise, int | float) and 0 <= self.td3_noise <= 1):
+            raise ValueError(f"td3_noise={self.td3_noise!r} is invalid: allowed [0, 1]")
         if not isinstance(self.algo_kwargs, dict):
             raise ValueError("algo_kwargs must be a mapping of SB3 constructor arguments")
         check_kwargs(self.algo, self.algo_kwargs)

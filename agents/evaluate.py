@@ -11,7 +11,8 @@ Per episode: success, termination reason, excavated (held) volume and the target
 (band middle x bucket volume), ``K_bf`` and whether it is in the band, cycle time
 (steps x 0.1 s), joint path length (sum of the active joints' step lengths
 ``||dq||``, rad), cost (sum over steps) and per rule, and decision latency (wall ms per
-action; the planner's includes its solves, a residual policy's includes the expert's).
+action, mean and worst; the planner's includes its solves, a residual policy's includes
+the expert's).
 
 Command line::
 
@@ -28,6 +29,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import torch
 
 RULES = tuple(f"rule{k}" for k in range(1, 9))
 
@@ -47,25 +49,45 @@ COLUMNS: tuple[tuple[str, str], ...] = (
     ("mean_cost", "cost / episode"),
     *((f"cost_{r}", f"cost {r}") for r in RULES),
     ("latency_ms", "ms / action"),
+    ("latency_max_ms", "max ms / action"),
 )
 """(key, Markdown header) of every column of the comparison table, in order."""
 
 
 class PolicyAgent:
-    """A deterministic SB3 policy as an agent; ``residual``: its env is a
-    :class:`~agents.residual.ResidualExpert` whose expert time counts as decision time."""
+    """A deterministic SB3 policy as an agent. It runs the policy network directly
+    (``torch.inference_mode``, one observation; the same network and the same action as
+    ``model.predict(obs, deterministic=True)``, without SB3's per-call input checks), as
+    a deployed controller would. In a :class:`~agents.residual.ResidualExpert` env the
+    expert's time counts as decision time too (:meth:`extra_time`)."""
 
     def __init__(self, model, env, name: str = "policy"):
         self.model, self.env, self.name = model, env, name
-        self._expert_s = 0.0
+        self.kind = type(model).__name__.lower()[:3]
+        self._net = _deterministic_net(model)
+        space = model.action_space
+        self._low, self._high = space.low, space.high
 
     def act(self, obs, new_episode: bool = False):
-        a, _ = self.model.predict(obs, deterministic=True)
-        return a
+        with torch.inference_mode():
+            x = torch.as_tensor(np.asarray(obs, dtype=np.float32)).unsqueeze(0)
+            a = self._net(x)[0].numpy()
+        if self.kind in ("sac", "td3"):  # squashed to [-1, 1]: unscale like SB3
+            return self._low + (a + 1.0) * 0.5 * (self._high - self._low)
+        return np.clip(a, self._low, self._high)
 
     def extra_time(self) -> float:
         """Decision time spent outside ``act`` (the residual wrapper's expert), s."""
         return float(getattr(self.env, "expert_time_s", 0.0))
+
+
+def _deterministic_net(model):
+    kind = type(model).__name__.lower()[:3]
+    if kind == "sac":
+        return lambda x: model.actor(x, deterministic=True)
+    if kind == "td3":
+        return model.actor
+    return lambda x: model.policy.get_distribution(x).mode()
 
 
 def run_episode(agent, env, seed: int, record: bool = False) -> dict:
@@ -75,12 +97,14 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
     obs, info = env.reset(seed=seed)
     q_prev = np.asarray(u.sim.joint_states()[0][:4], dtype=float)
     costs = dict.fromkeys(RULES, 0.0)
-    total_cost, path, steps, think = 0.0, 0.0, 0, 0.0
+    total_cost, path, steps, think, worst = 0.0, 0.0, 0, 0.0, 0.0
     done, first = False, True
     while not done:
         t0 = time.perf_counter()
         a = agent.act(obs, first)
-        think += time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        think += dt
+        worst = max(worst, dt)
         first = False
         obs, _, term, trunc, info = env.step(a)
         done = term or trunc
@@ -111,6 +135,7 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
         **{f"cost_{r}": v for r, v in costs.items()},
         "steps": steps,
         "latency_ms": 1e3 * think / max(steps, 1),
+        "latency_max_ms": 1e3 * worst,
     }
     if record:
         out["record"] = u.episode_record()
@@ -131,6 +156,7 @@ def summarise(episodes: list[dict], agent: str, terrain: str, held_out: bool) ->
         "joint_path_rad": m("joint_path_rad"), "mean_cost": m("cost"),
         **{f"cost_{r}": m(f"cost_{r}") for r in RULES},
         "latency_ms": m("latency_ms"),
+        "latency_max_ms": float(np.max([x["latency_max_ms"] for x in e])) if e else float("nan"),
     }
 
 
@@ -172,7 +198,7 @@ def _fmt(key: str, v) -> str:
     if isinstance(v, float):
         if key in ("success_rate", "kbf_in_band"):
             return f"{100 * v:.0f}%"
-        if key == "latency_ms":
+        if key in ("latency_ms", "latency_max_ms"):
             return f"{v:.3g}"
         return f"{v:.3f}" if abs(v) < 100 else f"{v:.0f}"
     return str(v)
@@ -248,6 +274,8 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
     expert = dict(cfg.expert)
     agents = {}
     models = [("final_model.zip", f"{cfg.algo}+{cfg.warmstart}")]
+    if (run_dir / "best_model.zip").is_file():
+        models.append(("best_model.zip", f"{cfg.algo}+{cfg.warmstart} (best curve point)"))
     if (run_dir / "warmstart_model.zip").is_file():
         models.append(("warmstart_model.zip", f"{cfg.warmstart} only (before RL)"))
     for fname, label in models:

@@ -5,30 +5,37 @@ because it needs what the observation does not hold: the reference terrain
 (``env.reference_terrain``), the joint state (``env.sim.joint_states()``) and the
 kinematics (``env.arm``, ``env.poser``). The target band is read from the observation.
 
-An episode is three phases. The first two are joint paths tracked by
-:func:`~agents.reference.track_action` (feed-forward velocity + P on the position
-error, divided by ``vmax`` and clipped to ``[-1, 1]``):
+An episode is three phases:
 
 1. **approach** - from the reset pose (bucket a few cm above the soil), the tip on a
-   straight line to a pre-entry pose ``pre_entry`` m back along the plan's entry
-   direction, already at the entry heading; it stops there, above the soil;
+   straight line (closed-form IK) to a pre-entry pose ``pre_entry`` m back along the
+   plan's entry direction, already at the entry heading;
 2. **dig** - straight in to the plan's first configuration (tip on the surface) and on
-   along the planned path, re-timed so the fastest joint cruises at ``speed_frac *
-   vmax`` (re-timing keeps the path, so the rules and ``K_bf``; it removes the spline's
-   slow stretches). It does not stop at the plan's end: a bucket standing still with
-   its heel in the soil is thrown about by the soil force (the model's resistance does
-   not fade with speed);
+   along the planned joint path. Approach and dig are one joint path followed by
+   :class:`~agents.reference.PathFollower`: the path tangent at a cruise speed
+   (fastest joint at ``speed_frac * vmax``, slowed near the start and the pre-entry
+   corner) plus a P pull onto the nearest path point, clipped to ``[-1, 1]``. It is
+   state feedback (no clock), so a learner can imitate it and it labels any state for
+   DAgger; following the path at its own pace keeps the planned geometry (the rules
+   and ``K_bf`` are geometric) while skipping the spline's slow stretches. It does not
+   stop at the plan's end: a bucket standing still with its heel in the soil is thrown
+   about by the soil force (the model's resistance does not fade with speed);
 3. **lift** - resolved-rate control: the tip goes on along the plan's exit direction
    while the heading turns clockwise to ``lift_heading_deg`` and holds, until the
    environment sees the bucket leave the soil and ends the episode.
 
 The planner is asked for ``K_bf`` inside the target band shrunk by ``kbf_margin`` on
-each side (the tracking error moves the realised ``K_bf``); the entry point is the
-tip's current ``(x, y)``. :meth:`PlannerExpert.replan` plans again from the current
-state (the DAgger oracle): above the soil a fresh plan; in the soil with a plan, the
-plan is re-synchronised to its sample closest to the current joints; in the soil
-without a plan, the expert lifts out (the planner only plans digs that start on the
-surface).
+each side, i.e. near the band's middle (the length objective lands at the low end of
+what it is given; a learner imitating the expert then has margin on both sides). The
+entry point is the tip's current ``(x, y)``; a plan whose arm (not bucket: the planner
+does not model the arm) comes closer to the terrain than ``clearance`` is replaced by
+one from the next entry offset. The planner's seed is fixed (``seed``), so similar
+tasks get similar plans (consistent demonstrations).
+
+:meth:`PlannerExpert.replan` plans again from the current state (the DAgger oracle):
+above the soil a fresh plan; in the soil with a plan, the follower re-locates on the
+whole path (nearest point to the current joints); in the soil without a plan, the
+expert lifts out (the planner only plans digs that start on the surface).
 """
 
 from __future__ import annotations
@@ -39,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from agents.reference import PathFollower, PathMove, lift_action, wrap_near
+from agents.reference import PathFollower, lift_action, task_line, wrap_near
 from excav_gym.envs.observation import KBF_SCALE
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
@@ -55,10 +62,10 @@ class ExpertConfig:
     least ``min_band`` wide); ``objective``/``n_starts``/``max_iter``: planner options;
     ``entry_offsets``: entry points (m along the plane from the tip) tried in turn, each
     with its own planner seed, until a plan keeps the arm clearance; ``speed_frac``:
-    cruise speed of the fastest joint along the plan, as a fraction of ``vmax``;
-    ``approach_frac``: the same for the approach; ``ramp``: cosine speed ramp (s) where
-    a move starts or stops; ``path_points``: samples of the planned path; ``kp``: P
-    gain (1/s); ``pre_entry``: distance (m) of the pre-entry point back along the entry
+    cruise speed of the fastest joint along the path, as a fraction of ``vmax``;
+    ``ramp``/``floor``: the speed rises from ``floor`` x cruise to cruise over ``ramp``
+    (path arc in seconds at full speed) after the start and around the pre-entry
+    corner; ``path_points``: samples of the planned path; ``kp``: P gain (1/s); ``pre_entry``: distance (m) of the pre-entry point back along the entry
     direction; ``lift_frac``: fastest joint speed while lifting; ``exit_length``: the
     exit direction is the tip's over the plan's last this many metres;
     ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
@@ -76,7 +83,6 @@ class ExpertConfig:
     max_iter: int = 150
     entry_offsets: tuple[float, ...] = (0.0, -0.03, 0.03, -0.06)
     speed_frac: float = 0.75
-    approach_frac: float = 0.9
     kp: float = 4.0
     pre_entry: float = 0.015
     lift_frac: float = 0.7
@@ -90,19 +96,21 @@ class ExpertConfig:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if not 0 < self.speed_frac <= 1 or not 0 < self.approach_frac <= 1:
-            raise ValueError("speed_frac and approach_frac must lie in (0, 1]")
+        if not 0 < self.speed_frac <= 1 or not 0 < self.lift_frac <= 1:
+            raise ValueError("speed_frac and lift_frac must lie in (0, 1]")
         if self.kp < 0 or self.kbf_margin < 0 or self.min_band <= 0:
             raise ValueError("kp and kbf_margin must be >= 0, min_band > 0")
 
 
 class PlannerExpert:
-    """SB3-style policy (``predict``) that plans with the one-stage planner and tracks it.
+    """SB3-style policy (``predict``) that plans with the one-stage planner and follows
+    the plan.
 
     ``env``: the environment it acts in (wrappers are looked through with
-    ``.unwrapped``). Call :meth:`predict` once per environment step, with the latest
-    observation; a new episode is detected from ``episode_start`` or the observation's
-    ``time_left`` feature being 1.
+    ``.unwrapped``). Call :meth:`predict` (or :meth:`act`) once per environment step
+    with the latest observation; a new episode is detected from ``episode_start`` or the
+    observation's ``time_left`` feature being 1 (then it plans: 0.2-2 s). ``plans``,
+    ``plan_time_s``, ``failures`` and ``last_plan`` report on its planning.
     """
 
     def __init__(self, env, config: ExpertConfig | None = None) -> None:
@@ -234,8 +242,8 @@ class PlannerExpert:
         shift = wrap_near(q_plan[0], q, self.lower, self.upper) - q_plan[0]
         q_plan = q_plan + shift
         q_pre = self._pre_entry(q_plan)
-        approach = PathMove.task_space(self.arm, q, q_pre)
-        entry = PathMove.task_space(self.arm, q_pre, q_plan[0], n=6)
+        approach = task_line(self.arm, q, q_pre)
+        entry = task_line(self.arm, q_pre, q_plan[0], n=6)
         path = np.vstack([approach[:-1], entry[:-1], q_plan])
         corner = float(np.sum(np.max(np.abs(np.diff(approach, axis=0)) / self.vmax, axis=1)))
         self._follow = PathFollower(path, self.vmax, c.speed_frac, c.kp, c.ramp, c.floor,

@@ -1,24 +1,18 @@
-"""Joint reference trajectories the planner expert tracks (pure numpy, no env, no planner).
+"""Joint paths and the controllers the planner expert uses (pure numpy: no env, no planner).
 
-A reference answers ``at(t) -> (q, qd)`` for the four active joints over
-``[0, duration]`` (held at its end point afterwards). :class:`PathMove` plays a joint
-path (piecewise linear through dense points) with a time law that keeps the fastest
-joint at ``frac * vmax`` while cruising, with smooth cosine ramps where it starts or
-stops. Re-timing a planned path this way leaves the tip path, and so every rule (they
-are geometric: translation *direction*, heading) and ``K_bf``, unchanged, while it cuts
-the spline's slow stretches; :meth:`PathMove.task_space` builds straight tip lines by
-closed-form IK.
-
-:func:`track_action` turns a reference sample and the measured joints into a normalised
-environment action: feed-forward velocity plus a proportional correction, divided by
-``vmax`` and clipped into ``[-1, 1]``. :func:`lift_action` is the resolved-rate
-controller that raises the tip while turning (or holding) the heading.
+* :func:`task_line`: joint points along a straight tip line (closed-form IK);
+* :class:`PathFollower`: state-feedback following of a joint path at a cruise speed
+  (path tangent + P pull onto the nearest point), normalised by ``vmax`` and clipped to
+  ``[-1, 1]``. Following a planned path at its own pace keeps its geometry, and so
+  every rule (they are geometric: translation *direction*, heading) and ``K_bf``;
+* :func:`lift_action`: resolved-rate control that raises the tip along a direction
+  while turning (or holding) the heading;
+* :func:`wrap_near`: joint angles shifted by 2 pi to match the robot's wrapping.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -39,118 +33,27 @@ def wrap_near(q: np.ndarray, ref: np.ndarray, lower, upper) -> np.ndarray:
     return q
 
 
-@dataclass(frozen=True)
-class TimeLaw:
-    """Path parameter ``s(t)`` covering ``length`` at cruise speed ``speed`` with cosine
-    ramps of ``ramp_in``/``ramp_out`` s (0: start/end at cruise speed)."""
-
-    length: float
-    speed: float
-    ramp_in: float
-    ramp_out: float
-    cruise: float
-
-    @classmethod
-    def make(cls, length: float, speed: float, ramp_in: float, ramp_out: float) -> TimeLaw:
-        need = 0.5 * speed * (ramp_in + ramp_out)
-        if length < need and need > 0:  # too short to reach cruise speed: shorter ramps
-            f = length / need
-            ramp_in, ramp_out = ramp_in * f, ramp_out * f
-            return cls(length, speed, ramp_in, ramp_out, 0.0)
-        return cls(length, speed, ramp_in, ramp_out, (length - need) / speed)
-
-    @property
-    def duration(self) -> float:
-        return self.ramp_in + self.cruise + self.ramp_out
-
-    def __call__(self, t: float) -> tuple[float, float]:
-        """``(s, ds/dt)`` at time ``t``."""
-        V, a, c, b = self.speed, self.ramp_in, self.cruise, self.ramp_out
-        if t <= 0.0:
-            return 0.0, (V if a == 0 else 0.0)
-        if t < a:
-            w = math.pi * t / a
-            return 0.5 * V * (t - a / math.pi * math.sin(w)), 0.5 * V * (1 - math.cos(w))
-        s = 0.5 * V * a
-        if t < a + c:
-            return s + V * (t - a), V
-        s += V * c
-        u = t - a - c
-        if u < b:
-            w = math.pi * u / b
-            return s + 0.5 * V * (u + b / math.pi * math.sin(w)), 0.5 * V * (1 + math.cos(w))
-        return self.length, (V if b == 0 else 0.0)
-
-
-@dataclass(frozen=True)
-class PathMove:
-    """A joint path ``qs [k, 4]`` (piecewise linear), arc parameter ``s`` in "seconds at
-    full speed" (max over joints of ``|dq| / vmax``), played by ``law``."""
-
-    qs: np.ndarray
-    s: np.ndarray
-    law: TimeLaw
-
-    @classmethod
-    def timed(cls, qs, vmax, frac: float = 0.6, ramp_in: float = 0.5, ramp_out: float = 0.5,
-              ) -> PathMove:
-        qs = np.asarray(qs, dtype=float)
-        step = np.max(np.abs(np.diff(qs, axis=0)) / np.asarray(vmax, dtype=float), axis=1)
-        s = np.concatenate([[0.0], np.cumsum(step)])
-        return cls(qs, s, TimeLaw.make(float(s[-1]), frac, ramp_in, ramp_out))
-
-    @classmethod
-    def task_space(cls, arm, q0, q1, n: int = 24) -> np.ndarray:
-        """Joint points ``[n, 4]``: the tip on the straight line and the heading angle
-        interpolated linearly from ``q0`` to ``q1`` (closed-form IK; joint interpolation
-        where the IK fails or jumps branch)."""
-        q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
-        p0, p1 = arm.tip_rz(q0), arm.tip_rz(q1)
-        h0, h1 = float(arm.heading_angle(q0)), float(arm.heading_angle(q1))
-        qs, near = [q0], q0
-        for f in np.linspace(0.0, 1.0, n)[1:-1]:
-            p = p0 + f * (p1 - p0)
-            try:
-                qk = arm.ik(p[0], p[1], h0 + f * (h1 - h0), q0[0] + f * (q1[0] - q0[0]),
-                            True, near=near)
-            except ValueError:
-                qk = q0 + f * (q1 - q0)
-            if np.max(np.abs(qk - near)) > 0.5:
-                qk = q0 + f * (q1 - q0)
-            qs.append(qk)
-            near = qk
-        qs.append(q1)
-        return np.array(qs)
-
-    @property
-    def duration(self) -> float:
-        return self.law.duration
-
-    def point(self, sv: float) -> tuple[np.ndarray, np.ndarray]:
-        """Joints at arc parameter ``sv`` and ``dq/ds``."""
-        s = self.s
-        if s[-1] <= 0:
-            return self.qs[-1].copy(), np.zeros(self.qs.shape[1])
-        i = int(np.clip(np.searchsorted(s, sv, side="right") - 1, 0, len(s) - 2))
-        ds = s[i + 1] - s[i]
-        dq = self.qs[i + 1] - self.qs[i]
-        if ds <= 0:
-            return self.qs[i + 1].copy(), np.zeros_like(dq)
-        f = min(max((sv - s[i]) / ds, 0.0), 1.0)
-        return self.qs[i] + f * dq, dq / ds
-
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        sv, sd = self.law(t)
-        q, dq = self.point(sv)
-        return q, dq * sd
-
-    def nearest(self, q: np.ndarray) -> int:
-        """Index of the path point closest to ``q``."""
-        return int(np.argmin(np.sum((self.qs - np.asarray(q, dtype=float)) ** 2, axis=1)))
-
-    def from_index(self, i: int, vmax, frac: float, ramp_in: float = 0.3) -> PathMove:
-        """The rest of the path from point ``i`` (the same end ramp)."""
-        return PathMove.timed(self.qs[i:], vmax, frac, ramp_in, self.law.ramp_out)
+def task_line(arm, q0, q1, n: int = 24) -> np.ndarray:
+    """Joint points ``[n, 4]`` from ``q0`` to ``q1`` with the tip on the straight line and
+    the heading angle interpolated linearly (closed-form IK; joint interpolation where the
+    IK fails or would jump branch)."""
+    q0, q1 = np.asarray(q0, dtype=float), np.asarray(q1, dtype=float)
+    p0, p1 = arm.tip_rz(q0), arm.tip_rz(q1)
+    h0, h1 = float(arm.heading_angle(q0)), float(arm.heading_angle(q1))
+    qs, near = [q0], q0
+    for f in np.linspace(0.0, 1.0, n)[1:-1]:
+        p = p0 + f * (p1 - p0)
+        try:
+            qk = arm.ik(p[0], p[1], h0 + f * (h1 - h0), q0[0] + f * (q1[0] - q0[0]),
+                        True, near=near)
+        except ValueError:
+            qk = q0 + f * (q1 - q0)
+        if np.max(np.abs(qk - near)) > 0.5:
+            qk = q0 + f * (q1 - q0)
+        qs.append(qk)
+        near = qk
+    qs.append(q1)
+    return np.array(qs)
 
 
 class PathFollower:
@@ -216,12 +119,6 @@ class PathFollower:
         tangent = (self.qs[i + 1] - self.qs[i]) / ds if ds > 0 else np.zeros(4)
         v = self.speed(self.s[i]) * tangent + self.kp * (self.qs[i] - q)
         return np.clip(v / self.vmax, -1.0, 1.0).astype(np.float32)
-
-
-def track_action(q_ref, qd_ref, q, vmax, kp: float) -> np.ndarray:
-    """``clip((qd_ref + kp * (q_ref - q)) / vmax, -1, 1)`` as float32 (4,)."""
-    v = np.asarray(qd_ref, dtype=float) + kp * (np.asarray(q_ref, dtype=float) - q)
-    return np.clip(v / np.asarray(vmax, dtype=float), -1.0, 1.0).astype(np.float32)
 
 
 def lift_action(arm, q, vmax, direction=(0.0, 1.0), heading_rate: float = 0.0,

@@ -61,8 +61,6 @@ def default_run_dir(cfg: TrainConfig, root: Path = Path("runs")) -> Path:
 
 def prepare(cfg: TrainConfig, out: Path | None, resume: bool, command=()) -> Plan:
     """Check the request; raises :class:`UsageError` naming the problem."""
-    from agents import demos as demos_mod
-
     if resume:
         if out is None:
             raise UsageError("--resume needs --out RUN_DIR (the run folder to continue)")
@@ -86,7 +84,6 @@ def prepare(cfg: TrainConfig, out: Path | None, resume: bool, command=()) -> Pla
     if cfg.demos.file is not None:
         demo_path = Path(cfg.demos.file)
         _check_demos(demo_path)
-    _ = demos_mod
     return Plan(cfg, run_dir, None, demo_path, tuple(command))
 
 
@@ -104,6 +101,8 @@ def _check_demos(path: Path) -> None:
 def resumed_config(run_dir: Path, overrides: dict) -> TrainConfig:
     """The run's stored configuration with the allowed ``overrides`` (``timesteps``,
     ``n_envs``); other differences are :class:`UsageError`."""
+    if not (run_dir / "config.yaml").is_file():
+        raise UsageError(f"cannot resume {run_dir}: it is not a run folder (no config.yaml)")
     try:
         cfg = load_config(run_dir / "config.yaml")
     except ValueError as err:
@@ -198,7 +197,7 @@ def _say(msg: str) -> None:
 
 
 # --------------------------------------------------------------------- execute
-def execute(plan: Plan) -> int:
+def execute(plan: Plan, evaluate: bool = True) -> int:
     import torch
     from stable_baselines3.common.utils import set_random_seed
 
@@ -237,6 +236,10 @@ def execute(plan: Plan) -> int:
     save_checkpoint(model, run_dir, model.num_timesteps, {"phase": "final"})
     _status(run_dir, "trained", steps=int(model.num_timesteps),
             wall_s=round(time.perf_counter() - t_start, 1))
+    if not evaluate:
+        _status(run_dir, "complete", steps=int(model.num_timesteps), evaluated=False,
+                wall_s=round(time.perf_counter() - t_start, 1))
+        return 0
     from agents.evaluate import evaluate_run
 
     _say("\nEvaluation: policy vs planner on the same seeded tasks")
@@ -281,7 +284,7 @@ def _setup(plan: Plan, session: int):
                  f"expert success {demos.n_episodes}/{demos.attempted})")
         demos_mod.save(demos, run_dir / "demos.npz")
     model = make_model(cfg.algo, venv, cfg.seed, warm=cfg.warmstart != "none",
-                       overrides=dict(cfg.algo_kwargs))
+                       overrides=dict(cfg.algo_kwargs), noise=cfg.td3_noise)
     formats = configure_logger(model, run_dir, session)
     if "tensorboard" not in formats:
         _say("TensorBoard is not installed: logs are written as CSV only (logs/)")
@@ -322,7 +325,7 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
 
     cfg, run_dir = plan.cfg, plan.run_dir
     curve = LearningCurve(CurveEvaluator(cfg), cfg.eval.every, run_dir / "learning_curve.json",
-                          curve_points)
+                          curve_points, best=run_dir / "best_model.zip")
     if cfg.eval.every > 0 and not curve.points:
         p = curve.record(model.num_timesteps, model)
         _say(f"before RL: success {p['success_rate']:.0%}, cost/episode {p['mean_cost']:.3f} "

@@ -1,0 +1,189 @@
+"""Sample efficiency: env steps to reach 80% evaluation success, warm starts vs scratch.
+
+Every (mode, seed) pair is one ``train.py`` run (same algorithm, same seeds, the same
+demonstration file for every mode that uses demonstrations) whose learning curve is
+evaluated every ``--every`` env steps on ``--curve-episodes`` fixed tasks of the
+training terrains (deterministic policy; the first point is the warm-started policy
+before any RL step). "Steps to 80%" is the first curve point with success >= 0.8
+(``null``: not reached within ``--timesteps``) *plus the env steps of the expert
+demonstrations* for the modes that use them (the demonstrations are environment
+interaction too; counting only RL steps would make any warm start look free). The ratio
+scratch / warm start uses ``--timesteps`` as a lower bound for scratch when scratch never
+gets there.
+
+Usage (from the repository root)::
+
+    PYTHONPATH=. python benchmarks/sample_efficiency.py --tiny          # smoke test, ~1 min
+    PYTHONPATH=. python benchmarks/sample_efficiency.py --algo td3 --modes none,bc,bc+demos \\
+        --seeds 0,1,2 --timesteps 100000 --every 5000 --out results/sample_efficiency.json
+
+Writes ``--out`` (JSON, rewritten after every run), a Markdown table next to it and
+``learning_curves.png``; the run folders go under ``<out stem>_runs/``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+THRESHOLD = 0.8
+
+
+def steps_to(points: list[dict], threshold: float = THRESHOLD) -> int | None:
+    for p in points:
+        if p["success_rate"] >= threshold:
+            return int(p["steps"])
+    return None
+
+
+def summarise(runs: list[dict], timesteps: int) -> list[dict]:
+    import numpy as np
+
+    modes = sorted({r["mode"] for r in runs}, key=lambda m: (m != "none", m))
+    scratch = [r["steps_to_80"] for r in runs if r["mode"] == "none"]
+    scratch_steps = None
+    if scratch:
+        vals = [s if s is not None else timesteps for s in scratch]
+        scratch_steps = float(np.median(vals))
+        scratch_reached = all(s is not None for s in scratch)
+    rows = []
+    for m in modes:
+        rs = [r for r in runs if r["mode"] == m]
+        reached = [r["steps_to_80"] for r in rs if r["steps_to_80"] is not None]
+        med = float(np.median(reached)) if len(reached) == len(rs) else None
+        ratio, bound = None, None
+        if scratch_steps is not None and med is not None and m != "none":
+            if med == 0:  # above the threshold before any env step (the expert in the loop)
+                bound = "from step 0"
+            else:
+                ratio = scratch_steps / med
+                bound = "exact" if scratch_reached else "lower bound"
+        rows.append({
+            "mode": m, "seeds": [r["seed"] for r in rs],
+            "steps_to_80": [r["steps_to_80"] for r in rs], "median_steps_to_80": med,
+            "reached": f"{len(reached)}/{len(rs)}",
+            "final_success": float(np.mean([r["curve"][-1]["success_rate"] for r in rs])),
+            "best_success": float(np.mean([max(p["success_rate"] for p in r["curve"]) for r in rs])),
+            "speedup_vs_scratch": ratio, "speedup_kind": bound,
+            "wall_s": float(np.mean([r["wall_s"] for r in rs])),
+        })
+    return rows
+
+
+def markdown(rows: list[dict]) -> str:
+    head = ("| mode | seeds | env steps to 80% (incl. demos) | median | reached | best success "
+            "| final success | speed-up vs scratch | wall s |")
+    out = [head, "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        if r["speedup_kind"] == "from step 0":
+            sp = "above 80% at step 0"
+        elif r["speedup_vs_scratch"] is None:
+            sp = ""
+        else:
+            sp = f"{r['speedup_vs_scratch']:.2g}x" + (
+                " (lower bound: scratch never reached 80%)"
+                if r["speedup_kind"] == "lower bound" else "")
+        med = "" if r["median_steps_to_80"] is None else f"{r['median_steps_to_80']:.0f}"
+        out.append(f"| {r['mode']} | {r['seeds']} | {r['steps_to_80']} | {med} | {r['reached']} "
+                   f"| {r['best_success']:.0%} | {r['final_success']:.0%} | {sp} | {r['wall_s']:.0f} |")
+    return "\n".join(out)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--algo", default="td3", choices=("sac", "td3", "ppo"))
+    p.add_argument("--modes", default="none,bc,bc+demos", help="comma-separated warm-start modes")
+    p.add_argument("--seeds", default="0,1", help="comma-separated run seeds")
+    p.add_argument("--timesteps", type=int, default=100_000)
+    p.add_argument("--every", type=int, default=5000, help="env steps between curve points")
+    p.add_argument("--curve-episodes", type=int, default=10)
+    p.add_argument("--demo-episodes", type=int, default=60)
+    p.add_argument("--demos", type=Path, default=None, help="an existing demonstration file")
+    p.add_argument("--config", type=Path, default=None, help="YAML over the defaults")
+    p.add_argument("--out", type=Path, default=Path("results/sample_efficiency.json"))
+    p.add_argument("--tiny", action="store_true", help="smoke-test settings (minutes)")
+    a = p.parse_args(argv)
+    if a.tiny:
+        a.modes, a.seeds, a.timesteps, a.every = "none,bc+demos", "0", 400, 200
+        a.curve_episodes, a.demo_episodes = 2, 2
+    from agents import demos as demos_mod
+    from agents.checkpoints import write_json, write_text
+    from agents.config import TrainConfig, from_mapping, load, merge, to_dict
+    from agents.plots import learning_curves
+    from agents.train import UsageError, execute, prepare
+    from agents.warmstart import get
+
+    modes = [m for m in a.modes.split(",") if m]
+    seeds = [int(s) for s in a.seeds.split(",") if s]
+    try:
+        for m in modes:
+            get(m, a.algo)
+        if a.timesteps <= 0 or a.every <= 0:
+            raise ValueError("--timesteps and --every must be positive")
+        base = load(a.config) if a.config else TrainConfig(algo=a.algo)
+    except ValueError as err:
+        print(f"sample_efficiency.py: error: {err}", file=sys.stderr)
+        return 2
+    runs_dir = a.out.parent / f"{a.out.stem}_runs"
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    demo_file = a.demos
+    if demo_file is None and any(get(m, a.algo).needs_demos for m in modes):
+        demo_file = runs_dir / f"demos-{stamp}.npz"
+        d = demos_mod.collect(a.demo_episodes, base.demos.seed, base.train_terrains,
+                              base.demos.workers)
+        demos_mod.save(d, demo_file)
+    demo_steps = len(demos_mod.load(demo_file)) if demo_file else 0
+    runs = []
+    result = {"algo": a.algo, "threshold": THRESHOLD, "timesteps": a.timesteps,
+              "every": a.every, "curve_episodes": a.curve_episodes,
+              "demos": str(demo_file) if demo_file else None, "demo_steps": demo_steps,
+              "runs": runs, "summary": []}
+    for mode in modes:
+        for seed in seeds:
+            over = {"algo": a.algo, "warmstart": mode, "seed": seed, "timesteps": a.timesteps,
+                    "checkpoint_every": max(a.timesteps, 1),
+                    "eval": {"every": a.every, "curve_episodes": a.curve_episodes},
+                    "demos": {"file": str(demo_file) if demo_file else None}}
+            if a.tiny:
+                over["demos"]["episodes"] = a.demo_episodes
+                over["bc"] = {"epochs": 10, "critic_steps": 50}
+                over["algo_kwargs"] = {"batch_size": 64, "buffer_size": 10_000}
+            cfg = from_mapping(TrainConfig, merge(to_dict(base), over))
+            run_dir = runs_dir / f"{a.algo}-{mode}-seed{seed}-{stamp}"
+            t0 = time.perf_counter()
+            try:
+                code = execute(prepare(cfg, run_dir, False, ["sample_efficiency.py"]),
+                               evaluate=False)
+            except UsageError as err:
+                print(f"sample_efficiency.py: error: {err}", file=sys.stderr)
+                return 2
+            if code != 0:
+                return code
+            curve = json.loads((run_dir / "learning_curve.json").read_text())
+            rl = steps_to(curve)
+            extra = demo_steps if get(mode, a.algo).needs_demos else 0
+            runs.append({"mode": mode, "seed": seed, "run": str(run_dir), "curve": curve,
+                         "rl_steps_to_80": rl, "demo_steps": extra,
+                         "steps_to_80": None if rl is None else rl + extra,
+                         "wall_s": round(time.perf_counter() - t0, 1)})
+            result["summary"] = summarise(runs, a.timesteps)
+            write_json(a.out, result)
+    md = markdown(result["summary"])
+    write_text(a.out.with_suffix(".md"), f"# Sample efficiency ({a.algo})\n\n{md}\n")
+    curves = {}
+    for r in runs:
+        curves[f"{r['mode']} (seed {r['seed']})"] = r["curve"]
+    learning_curves(curves, a.out.parent / f"{a.out.stem}_learning_curves.png")
+    print(md)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,315 @@
+"""Agents: the planner expert, demonstrations, behaviour cloning, warm starts, config,
+checkpoints and the evaluation table (all fast: ~20 s together)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+gym = pytest.importorskip("gymnasium")
+
+from agents import bc, demos, warmstart  # noqa: E402
+from agents.config import TrainConfig, from_mapping, load  # noqa: E402
+from agents.demos import DemoSet  # noqa: E402
+from agents.envs import make_env  # noqa: E402
+from agents.expert import ExpertConfig, PlannerExpert, run_episode  # noqa: E402
+
+torch.set_num_threads(1)
+
+
+# --------------------------------------------------------------------- helpers
+def synthetic_demos(n=600, obs_dim=37, episodes=6, seed=0, low=-1.0, high=1.0) -> DemoSet:
+    """A smooth, learnable obs -> action map (actions inside the space's bounds)."""
+    rng = np.random.default_rng(seed)
+    obs = rng.uniform(-1, 1, (n, obs_dim)).astype(np.float32)
+    w = rng.normal(0, 0.5, (obs_dim, 4))
+    unit = np.tanh(obs @ w)  # in (-1, 1)
+    actions = (low + (unit + 1) * 0.5 * (high - low)).astype(np.float32)
+    ep = np.repeat(np.arange(episodes), n // episodes)
+    dones = np.zeros(n, bool)
+    dones[np.r_[np.nonzero(np.diff(ep))[0], n - 1]] = True
+    terminals = dones.copy()
+    terminals[-1] = False  # the last episode ends on the time limit
+    return DemoSet(
+        obs=obs, next_obs=np.roll(obs, -1, 0), actions=actions,
+        rewards=rng.normal(size=n).astype(np.float32), dones=dones, terminals=terminals,
+        episode=ep, episode_seeds=np.arange(episodes), episode_success=np.ones(episodes, bool),
+        episode_kbf=np.ones(episodes), episode_return=np.zeros(episodes), attempted=episodes,
+    )
+
+
+class BoxEnv(gym.Env):
+    """A tiny env with an action space that is not [-1, 1] (so scaling is visible)."""
+
+    def __init__(self, obs_dim=37, low=0.0, high=2.0):
+        self.observation_space = gym.spaces.Box(-5, 5, (obs_dim,), np.float32)
+        self.action_space = gym.spaces.Box(low, high, (4,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        return np.zeros(self.observation_space.shape, np.float32), {}
+
+    def step(self, action):
+        return np.zeros(self.observation_space.shape, np.float32), 0.0, False, False, {}
+
+
+# --------------------------------------------------------------------- expert
+@pytest.fixture(scope="module")
+def dig_env():
+    env = make_env(("flat", "slope", "random"))
+    yield env
+    env.close()
+
+
+@pytest.mark.parametrize("seed", [0, 1, 4])
+def test_expert_succeeds(dig_env, seed):
+    expert = PlannerExpert(dig_env)
+    out = run_episode(dig_env, expert, seed=seed, record=True)
+    info = out["final_info"]
+    assert info["is_success"], info["terminated_reason"]
+    assert info["target_lo"] <= info["kbf"] <= info["target_hi"]
+    assert sum(i["cost"] for i in out["infos"]) < 0.05
+    assert expert.plans >= 1 and expert.last_plan.success
+
+
+def test_expert_predict_interface_and_replan(dig_env):
+    expert = PlannerExpert(dig_env, ExpertConfig(n_starts=4))
+    obs, _ = dig_env.reset(seed=2)
+    a, state = expert.predict(obs, episode_start=np.array([True]))
+    assert a.shape == (4,) and a.dtype == np.float32 and state is None
+    assert np.all(np.abs(a) <= 1.0)
+    a2, _ = expert.predict(obs[None])  # batch of one
+    assert a2.shape == (1, 4)
+    with pytest.raises(ValueError, match="one environment"):
+        expert.predict(np.stack([obs, obs]))
+    # walk into the soil, then replan from there (DAgger oracle): it resynchronises
+    done, steps = False, 0
+    while not done and expert.phase != "dig":
+        obs, _, term, trunc, info = dig_env.step(expert.act(obs))
+        done, steps = term or trunc, steps + 1
+    for _ in range(15):
+        obs, _, term, trunc, info = dig_env.step(expert.act(obs))
+    assert info["in_soil"]
+    assert expert.replan(obs) is True
+    assert expert.phase == "dig"
+    assert np.all(np.abs(expert.act(obs)) <= 1.0)
+
+
+# --------------------------------------------------------------------- demos
+def test_demos_save_load_roundtrip(tmp_path):
+    d = synthetic_demos()
+    p = demos.save(d, tmp_path / "d.npz")
+    assert not list(tmp_path.glob("*.tmp"))
+    e = demos.load(p)
+    assert len(e) == len(d) and e.n_episodes == d.n_episodes
+    np.testing.assert_array_equal(e.actions, d.actions)
+    np.testing.assert_array_equal(e.terminals, d.terminals)
+
+
+def test_demos_missing_or_corrupt_name_the_file(tmp_path):
+    with pytest.raises(ValueError, match="nothere.npz does not exist"):
+        demos.load(tmp_path / "nothere.npz")
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a zip archive at all")
+    with pytest.raises(ValueError, match="bad.npz is corrupt"):
+        demos.load(bad)
+    partial = tmp_path / "partial.npz"
+    np.savez(partial, obs=np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="partial.npz lacks"):
+        demos.load(partial)
+    d = synthetic_demos()
+    broken = tmp_path / "broken.npz"
+    demos.save(d, broken)
+    z = dict(np.load(broken))
+    z["actions"] = z["actions"][:-5]
+    np.savez(broken, **z)
+    with pytest.raises(ValueError, match="broken.npz"):
+        demos.load(broken)
+
+
+def test_collect_in_a_process_pool(tmp_path):
+    d = demos.collect(2, seed=0, kinds=("flat",), workers=2, progress=False)
+    assert d.n_episodes == 2 and d.success_rate == 1.0
+    assert d.dones.sum() == 2 and np.all(np.abs(d.actions) <= 1)
+
+
+# --------------------------------------------------------------------- BC
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_bc_loss_falls_and_reproduces_actions(algo):
+    from agents.algos import make_model
+
+    d = synthetic_demos(n=800)
+    model = make_model(algo, BoxEnv(low=-1.0, high=1.0), 0, warm=True,
+                       overrides={"policy_kwargs": {"net_arch": [64, 64]}})
+    res = bc.clone(model, d, epochs=60, batch_size=64, lr=3e-3)
+    assert res.losses[-1] < 0.2 * res.losses[0]
+    pred = bc.predict_scaled(model, d.obs)
+    assert np.mean(np.abs(pred - d.actions)) < 0.08
+    act, _ = model.predict(d.obs[:50], deterministic=True)
+    assert np.mean(np.abs(act - d.actions[:50])) < 0.1
+
+
+def test_bc_ppo_log_likelihood_keeps_log_std():
+    from agents.algos import make_model
+
+    d = synthetic_demos(n=800)
+    model = make_model("ppo", BoxEnv(low=-1.0, high=1.0), 0, warm=True,
+                       overrides={"n_steps": 64, "batch_size": 64,
+                                  "policy_kwargs": {"net_arch": [64, 64]}})
+    res = bc.clone(model, d, epochs=40, batch_size=64, lr=3e-3, ppo_log_std=-1.0)
+    assert res.losses[-1] < res.losses[0] - 0.5
+    np.testing.assert_allclose(model.policy.log_std.detach().numpy(), -1.0)
+    assert model.policy.log_std.requires_grad  # RL may adapt it afterwards
+    assert res.value_losses and res.value_losses[-1] < res.value_losses[0]
+    assert np.mean(np.abs(bc.predict_scaled(model, d.obs) - d.actions)) < 0.1
+
+
+def test_replay_buffer_holds_scaled_demo_actions():
+    from agents.algos import make_model
+
+    d = synthetic_demos(n=120, low=0.0, high=2.0)  # env actions in [0, 2]
+    model = make_model("sac", BoxEnv(low=0.0, high=2.0), 0, warm=True,
+                       overrides={"buffer_size": 1000})
+    n = warmstart.load_replay(model, d)
+    buf = model.replay_buffer
+    assert n == len(d) == buf.size()
+    stored = buf.actions[:n, 0]
+    np.testing.assert_allclose(stored, d.actions - 1.0, atol=1e-6)  # [0, 2] -> [-1, 1]
+    np.testing.assert_allclose(stored, model.policy.scale_action(d.actions), atol=1e-6)
+    assert stored.min() >= -1 and stored.max() <= 1
+    np.testing.assert_array_equal(buf.dones[:n, 0], d.dones)
+    np.testing.assert_array_equal(buf.timeouts[:n, 0], d.dones & ~d.terminals)
+    np.testing.assert_allclose(buf.observations[:n, 0], d.obs)
+
+
+def test_warmstart_registry_and_compatibility():
+    assert set(warmstart.WARM_STARTS) >= {"bc", "demos", "residual", "none", "bc+demos"}
+    with pytest.raises(ValueError, match="unknown warm-start mode 'magic'"):
+        warmstart.get("magic", "sac")
+    with pytest.raises(ValueError, match="off-policy"):
+        warmstart.get("demos", "ppo")
+    assert warmstart.get("bc", "ppo").needs_demos
+
+
+def test_residual_wrapper_zero_correction_is_the_expert():
+    from agents.residual import ResidualExpert
+
+    env = ResidualExpert(make_env(("flat",)), scale=0.3)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (env.unwrapped.observation_space.shape[0] + 4,)
+    assert env.observation_space.contains(obs)
+    a_e = obs[-4:].copy()
+    _, _, _, _, info = env.step(np.zeros(4, np.float32))
+    np.testing.assert_allclose(info["expert_action"], a_e)
+    np.testing.assert_allclose(info["residual"], 0.0, atol=1e-7)
+    with pytest.raises(ValueError, match="residual scale"):
+        ResidualExpert(make_env(("flat",)), scale=0.0)
+    env.close()
+
+
+# --------------------------------------------------------------------- config
+def test_config_yaml_unknown_keys_and_values(tmp_path):
+    p = tmp_path / "c.yaml"
+    p.write_text("algo: td3\nbc:\n  epochs: 3\neval:\n  terrains: [flat]\n")
+    c = load(p)
+    assert c.algo == "td3" and c.bc.epochs == 3 and c.eval.terrains == ("flat",)
+    assert c.held_out == ()
+    for text, match in [
+        ("bogus: 1\n", "unknown key 'bogus'"),
+        ("bc:\n  epochz: 3\n", "unknown key 'bc.epochz'"),
+        ("timesteps: 0\n", "timesteps=0"),
+        ("algo: dqn\n", "unknown algorithm 'dqn'"),
+        ("algo_kwargs: {gamma_typo: 0.9}\n", "algo_kwargs.gamma_typo"),
+        ("expert: {kpp: 1}\n", "expert.kpp"),
+        ("train_terrains: [moon]\n", "train_terrains"),
+    ]:
+        p.write_text(text)
+        with pytest.raises(ValueError, match=match):
+            load(p)
+    with pytest.raises(ValueError, match="does not exist"):
+        load(tmp_path / "none.yaml")
+    p.write_text("a: [1, 2\n")
+    with pytest.raises(ValueError, match="not valid YAML"):
+        load(p)
+    c = TrainConfig()
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        c.algo = "td3"  # frozen
+    assert from_mapping(TrainConfig, {"seed": 3}).seed == 3
+    from pathlib import Path
+
+    shipped = Path(__file__).resolve().parents[1] / "configs" / "default.yaml"
+    assert load(shipped) == TrainConfig()  # the shipped file documents the defaults
+
+
+# --------------------------------------------------------------------- checkpoints
+def test_checkpoints_atomic_and_validated(tmp_path):
+    from agents import checkpoints
+    from agents.algos import make_model
+
+    model = make_model("td3", BoxEnv(low=-1.0, high=1.0), 0, warm=True,
+                       overrides={"buffer_size": 100, "policy_kwargs": {"net_arch": [8]}})
+    e = checkpoints.save_checkpoint(model, tmp_path, 10)
+    checkpoints.save_checkpoint(model, tmp_path, 20)
+    checkpoints.save_checkpoint(model, tmp_path, 30)
+    got = checkpoints.latest(tmp_path)
+    assert got["steps"] == 30 and got["model"].is_file() and got["replay"].is_file()
+    assert len(list((tmp_path / "checkpoints").glob("step_*.zip"))) == checkpoints.KEEP
+    assert not list((tmp_path / "checkpoints").glob("*.tmp"))
+    assert e["model"] == "step_000000010.zip"
+    got["model"].write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="is corrupt"):
+        checkpoints.latest(tmp_path)
+    (tmp_path / "checkpoints" / "latest.json").write_text("{not json")
+    with pytest.raises(ValueError, match="manifest .* is corrupt"):
+        checkpoints.latest(tmp_path)
+    with pytest.raises(ValueError, match="no checkpoint"):
+        checkpoints.latest(tmp_path / "elsewhere")
+
+
+# --------------------------------------------------------------------- evaluation
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_policy_agent_acts_like_sb3_predict(algo):
+    from agents.algos import make_model
+    from agents.evaluate import PolicyAgent
+
+    env = BoxEnv(low=0.0, high=2.0)
+    extra = {"n_steps": 64, "batch_size": 64} if algo == "ppo" else {"buffer_size": 100}
+    model = make_model(algo, env, 0, warm=True,
+                       overrides={**extra, "policy_kwargs": {"net_arch": [16]}})
+    agent = PolicyAgent(model, env)
+    obs = np.random.default_rng(0).uniform(-1, 1, (20, 37)).astype(np.float32)
+    for o in obs:
+        ref, _ = model.predict(o, deterministic=True)
+        np.testing.assert_allclose(agent.act(o), ref, atol=1e-6)
+
+
+def test_evaluation_table_has_every_column(tmp_path):
+    from agents import evaluate as ev
+
+    class Still:
+        def act(self, obs, new_episode=False):
+            return np.zeros(4, np.float32)
+
+    agents = {"still": (lambda env: Still(), lambda kind: make_env((kind,)))}
+    res = ev.evaluate_agents(agents, ("flat", "random"), 1, 7, ("flat",), record=1,
+                             progress=False)
+    keys = [k for k, _ in ev.COLUMNS]
+    for row in res["rows"]:
+        assert set(keys) <= set(row)
+    assert [r["terrain"] for r in res["rows"]] == ["flat", "random", "all"]
+    assert [r["held_out"] for r in res["rows"]] == [False, True, False]
+    assert res["rows"][0]["success_rate"] == 0.0 and res["rows"][0]["latency_ms"] > 0
+    md = ev.markdown(res["rows"])
+    header = md.splitlines()[0]
+    for _, h in ev.COLUMNS:
+        assert f" {h} " in header
+    data = ev.write_results(tmp_path, res, {"title": "t"})
+    assert (tmp_path / "results.json").is_file() and (tmp_path / "results.md").is_file()
+    assert data["columns"] == keys
+    from agents import plots
+
+    paths = plots.bucket_paths(res["records"], tmp_path)
+    assert paths and all(p.is_file() for p in paths)

@@ -313,6 +313,12 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
         chk2 = _check_x(checker, req, layout, x2)
         if chk2.ok or chk2.max_violation < chk.max_violation:
             x, ok, chk = x2, ok2, chk2
+    if not chk.ok and spec.warm_start is not None:
+        # fall back on the warm start (already feasible, time-rescaled): a valid plan
+        # that is less optimised beats none
+        chk_w = _check_x(checker, req, layout, xf)
+        if chk_w.ok:
+            x, chk, msg = xf, chk_w, f"{msg}; returned the {spec.warm_start}-objective warm start"
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
     return Attempt(x, f, it, ok, chk, msg)
 

@@ -20,20 +20,11 @@ def joint_length(ev) -> tuple[float, np.ndarray]:
     return float(np.sum(d * d)), 2.0 * np.einsum("mc,mcx->x", d, dx)
 
 
-TIME_LENGTH_WEIGHT = 0.0
-"""Optional weight (s/rad^2) of the joint length inside the time objective (a tie-breaker
-between near-minimal-time paths). Off by default: it did not make plain SLSQP converge."""
-
-
 def total_time(ev) -> tuple[float, np.ndarray]:
-    """Total duration ``sum(dt)`` (s), plus ``TIME_LENGTH_WEIGHT`` x the joint length."""
+    """Total duration ``sum(dt)`` (s)."""
     g = np.zeros(ev.layout.nx)
     g[ev.layout.dt_slice] = 1.0
-    f = float(np.sum(ev.dt))
-    if TIME_LENGTH_WEIGHT:
-        fl, gl = joint_length(ev)
-        f, g = f + TIME_LENGTH_WEIGHT * fl, g + TIME_LENGTH_WEIGHT * gl
-    return f, g
+    return float(np.sum(ev.dt)), g
 
 
 @dataclass(frozen=True)

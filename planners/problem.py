@@ -76,7 +76,6 @@ class Setting:
     start_tol: float = 0.005
     kbf_margin: float = 0.02
     limit_margin: float = 0.97
-    aggregate_rules: bool = False
     aggregate_limits: str = "all"  # "all" | "segment" | "none" (one row per sample)
 
     @property
@@ -172,8 +171,6 @@ class Evaluation:
             c = -r.g
             k = len(c)
             j = -(r.dp.reshape(k, -1) @ px + r.dt.reshape(k, -1) @ tx + r.dh.reshape(k, -1) @ hx)
-            if self.s.aggregate_rules and len(c) > 4:
-                c, j = ks_min(10.0 * c, 10.0 * j)
             cs.append(c)
             js.append(j)
         return np.concatenate(cs), np.concatenate(js)

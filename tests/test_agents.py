@@ -270,8 +270,9 @@ def test_checkpoints_atomic_and_validated(tmp_path):
 
 
 # --------------------------------------------------------------------- evaluation
+@pytest.mark.parametrize("backend", ["numpy", "torch"])
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
-def test_policy_agent_acts_like_sb3_predict(algo):
+def test_policy_agent_acts_like_sb3_predict(algo, backend):
     from agents.algos import make_model
     from agents.evaluate import PolicyAgent
 
@@ -279,11 +280,21 @@ def test_policy_agent_acts_like_sb3_predict(algo):
     extra = {"n_steps": 64, "batch_size": 64} if algo == "ppo" else {"buffer_size": 100}
     model = make_model(algo, env, 0, warm=True,
                        overrides={**extra, "policy_kwargs": {"net_arch": [16]}})
-    agent = PolicyAgent(model, env)
+    agent = PolicyAgent(model, env, backend=backend)
     obs = np.random.default_rng(0).uniform(-1, 1, (20, 37)).astype(np.float32)
     for o in obs:
         ref, _ = model.predict(o, deterministic=True)
-        np.testing.assert_allclose(agent.act(o), ref, atol=1e-6)
+        np.testing.assert_allclose(agent.act(o), ref, atol=1e-5)
+
+
+def test_policy_agent_rejects_an_unknown_backend():
+    from agents.algos import make_model
+    from agents.evaluate import PolicyAgent
+
+    env = BoxEnv()
+    model = make_model("td3", env, 0, warm=True, overrides={"buffer_size": 100})
+    with pytest.raises(ValueError, match="unknown inference backend 'onnx'; allowed: numpy"):
+        PolicyAgent(model, env, backend="onnx")
 
 
 def test_evaluation_table_has_every_column(tmp_path):

@@ -25,7 +25,7 @@ class DemoConfig:
     ``seed`` (on the training terrains), collected by ``workers`` processes; or read
     from ``file`` (a ``.npz`` from :func:`agents.demos.save`) instead."""
 
-    episodes: int = 60
+    episodes: int = 200
     workers: int = 2
     seed: int = 1000
     file: str | None = None
@@ -117,6 +117,8 @@ class TrainConfig:
     terrain kinds the agent trains on; ``checkpoint_every``: env steps between
     checkpoints; ``residual_scale``: the residual mode's correction bound;
     ``td3_noise``: TD3's Gaussian exploration noise (std in scaled action units);
+    ``cost_penalty``: the training reward is the env reward minus this times the step's
+    rule cost (the rules as a Lagrangian penalty with a fixed multiplier; 0: off);
     ``algo_kwargs``: SB3 constructor overrides; ``expert``: :class:`ExpertConfig` fields.
     """
 
@@ -129,6 +131,7 @@ class TrainConfig:
     checkpoint_every: int = 2000
     residual_scale: float = 0.3
     td3_noise: float = 0.02
+    cost_penalty: float = 1.0
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     expert: dict[str, Any] = field(default_factory=dict)
     demos: DemoConfig = field(default_factory=DemoConfig)
@@ -152,6 +155,10 @@ class TrainConfig:
             raise ValueError(f"residual_scale={self.residual_scale!r} is invalid: allowed (0, 2]")
         if not (isinstance(self.td3_noise, int | float) and 0 <= self.td3_noise <= 1):
             raise ValueError(f"td3_noise={self.td3_noise!r} is invalid: allowed [0, 1]")
+        if not (isinstance(self.cost_penalty, int | float) and not isinstance(self.cost_penalty, bool)
+                and math.isfinite(self.cost_penalty) and self.cost_penalty >= 0):
+            raise ValueError(f"cost_penalty={self.cost_penalty!r} is invalid: a finite number "
+                             ">= 0 is required")
         if not isinstance(self.algo_kwargs, dict):
             raise ValueError("algo_kwargs must be a mapping of SB3 constructor arguments")
         check_kwargs(self.algo, self.algo_kwargs)

@@ -35,14 +35,21 @@ def terrain_kwargs(kinds) -> dict:
 
 @dataclass(frozen=True)
 class EnvFactory:
-    """A picklable ``() -> env`` for the terrain ``kinds`` (optionally residual-wrapped)."""
+    """A picklable ``() -> env`` for the terrain ``kinds``: the reward optionally minus
+    ``cost_penalty`` x the rule cost (:class:`~excav_gym.wrappers.CostPenalty`, what a
+    learner is trained on), optionally residual-wrapped."""
 
     kinds: tuple[str, ...]
     residual_scale: float | None = None
     expert: dict | None = None
+    cost_penalty: float = 0.0
 
     def __call__(self) -> gym.Env:
         env = gym.make(ENV_ID, **terrain_kwargs(self.kinds))
+        if self.cost_penalty > 0:
+            from excav_gym.wrappers import CostPenalty
+
+            env = CostPenalty(env, self.cost_penalty)
         if self.residual_scale is not None:
             from agents.expert import ExpertConfig
             from agents.residual import ResidualExpert

@@ -40,6 +40,7 @@ expert lifts out (the planner only plans digs that start on the surface).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -73,7 +74,8 @@ class ExpertConfig:
     plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
     wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
     digging piles soil up), else the next entry point is tried (and the plan with the
-    best margin used when none keeps it).
+    best margin used when none keeps it); ``push_margin``: rule 5 margin of the plans
+    (:meth:`plan_rules`).
     """
 
     kbf_margin: float = 0.22
@@ -94,12 +96,24 @@ class ExpertConfig:
     lift_heading_deg: float = 115.0
     lift_turn: float = 0.04
     seed: int = 0
+    push_margin: float = 0.1
 
     def __post_init__(self) -> None:
         if not 0 < self.speed_frac <= 1 or not 0 < self.lift_frac <= 1:
             raise ValueError("speed_frac and lift_frac must lie in (0, 1]")
         if self.kp < 0 or self.kbf_margin < 0 or self.min_band <= 0:
             raise ValueError("kp and kbf_margin must be >= 0, min_band > 0")
+        if not (math.isfinite(self.push_margin) and 0.0 <= self.push_margin < 0.5):
+            raise ValueError(f"push_margin={self.push_margin!r} is invalid: allowed [0, 0.5)")
+
+    def plan_rules(self, rules):
+        """The rules the expert plans with: ``rules`` with rule 5 tightened by
+        ``push_margin`` (the planned tip motion keeps ``unit(t) . n_int(h) >= push_margin``
+        below the surface, so a learner that imitates it with a small direction error
+        still satisfies the environment's rule 5)."""
+        if self.push_margin == 0.0:
+            return rules
+        return dataclasses.replace(rules, push_tol=rules.push_tol - self.push_margin)
 
 
 class PlannerExpert:
@@ -170,7 +184,7 @@ class PlannerExpert:
             max_iter=c.max_iter,
             seed=int(seed),
             robot=self.robot,
-            rules=self.env.cfg.rules,
+            rules=self.cfg.plan_rules(self.env.cfg.rules),
         )
         t0 = time.perf_counter()
         try:

@@ -131,7 +131,8 @@ def make_vec_env(cfg: TrainConfig, run_dir: Path):
     from agents.envs import EnvFactory
 
     residual = cfg.residual_scale if cfg.warmstart == "residual" else None
-    factory = EnvFactory(tuple(cfg.train_terrains), residual, dict(cfg.expert) or None)
+    factory = EnvFactory(tuple(cfg.train_terrains), residual, dict(cfg.expert) or None,
+                         cfg.cost_penalty)
     (run_dir / "monitor").mkdir(parents=True, exist_ok=True)
     fns = [_Monitored(factory, str(run_dir / "monitor" / f"env{i}")) for i in range(cfg.n_envs)]
     venv = DummyVecEnv(fns) if cfg.n_envs == 1 else SubprocVecEnv(fns, start_method="spawn")

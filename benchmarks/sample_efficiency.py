@@ -16,6 +16,9 @@ Usage (from the repository root)::
     PYTHONPATH=. python benchmarks/sample_efficiency.py --tiny          # smoke test, ~1 min
     PYTHONPATH=. python benchmarks/sample_efficiency.py --algo td3 --modes none,bc,bc+demos \\
         --seeds 0,1,2 --timesteps 100000 --every 5000 --out results/sample_efficiency.json
+    # long runs can go in separate processes and be summarised together:
+    PYTHONPATH=. python benchmarks/sample_efficiency.py --modes bc --seeds 0 \
+        --include results/scratch.json --out results/sample_efficiency.json
 
 Writes ``--out`` (JSON, rewritten after every run), a Markdown table next to it and
 ``learning_curves.png``; the run folders go under ``<out stem>_runs/``.
@@ -50,7 +53,8 @@ def summarise(runs: list[dict], timesteps: int) -> list[dict]:
     scratch = [r["steps_to_80"] for r in runs if r["mode"] == "none"]
     scratch_steps = None
     if scratch:
-        vals = [s if s is not None else timesteps for s in scratch]
+        vals = [r["steps_to_80"] if r["steps_to_80"] is not None else r.get("timesteps", timesteps)
+                for r in runs if r["mode"] == "none"]
         scratch_steps = float(np.median(vals))
         scratch_reached = all(s is not None for s in scratch)
     rows = []
@@ -96,6 +100,23 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def included_runs(a) -> list[dict]:
+    """Runs of the ``--include`` files; ``ValueError`` when one does not match ``a``."""
+    runs = []
+    for path in a.include:
+        try:
+            old = json.loads(Path(path).read_text())
+        except (OSError, ValueError) as err:
+            raise ValueError(f"--include {path}: cannot read it ({err})") from None
+        for key in ("algo", "every", "curve_episodes"):
+            if old.get(key) != getattr(a, key):
+                raise ValueError(f"--include {path}: its {key}={old.get(key)!r} differs from "
+                                 f"this run's {getattr(a, key)!r}")
+        runs += [{"timesteps": old["timesteps"], **r, "included_from": str(path)}
+                 for r in old["runs"]]
+    return runs
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--algo", default="td3", choices=("sac", "td3", "ppo"))
@@ -108,6 +129,9 @@ def main(argv=None) -> int:
     p.add_argument("--demos", type=Path, default=None, help="an existing demonstration file")
     p.add_argument("--config", type=Path, default=None, help="YAML over the defaults")
     p.add_argument("--out", type=Path, default=Path("results/sample_efficiency.json"))
+    p.add_argument("--include", type=Path, action="append", default=[],
+                   help="runs of an earlier output JSON (same --algo/--every/--curve-episodes;"
+                        " its own --timesteps) to summarise with these (repeatable)")
     p.add_argument("--tiny", action="store_true", help="smoke-test settings (minutes)")
     a = p.parse_args(argv)
     if a.tiny:
@@ -128,6 +152,7 @@ def main(argv=None) -> int:
         if a.timesteps <= 0 or a.every <= 0:
             raise ValueError("--timesteps and --every must be positive")
         base = load(a.config) if a.config else TrainConfig(algo=a.algo)
+        runs = included_runs(a)
     except ValueError as err:
         print(f"sample_efficiency.py: error: {err}", file=sys.stderr)
         return 2
@@ -140,7 +165,6 @@ def main(argv=None) -> int:
                               base.demos.workers)
         demos_mod.save(d, demo_file)
     demo_steps = len(demos_mod.load(demo_file)) if demo_file else 0
-    runs = []
     result = {"algo": a.algo, "threshold": THRESHOLD, "timesteps": a.timesteps,
               "every": a.every, "curve_episodes": a.curve_episodes,
               "demos": str(demo_file) if demo_file else None, "demo_steps": demo_steps,
@@ -169,7 +193,8 @@ def main(argv=None) -> int:
             curve = json.loads((run_dir / "learning_curve.json").read_text())
             rl = steps_to(curve)
             extra = demo_steps if get(mode, a.algo).needs_demos else 0
-            runs.append({"mode": mode, "seed": seed, "run": str(run_dir), "curve": curve,
+            runs.append({"mode": mode, "seed": seed, "timesteps": a.timesteps,
+                         "run": str(run_dir), "curve": curve,
                          "rl_steps_to_80": rl, "demo_steps": extra,
                          "steps_to_80": None if rl is None else rl + extra,
                          "wall_s": round(time.perf_counter() - t0, 1)})

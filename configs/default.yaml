@@ -12,10 +12,11 @@ train_terrains:
 checkpoint_every: 2000
 residual_scale: 0.3
 td3_noise: 0.02
+cost_penalty: 1.0
 algo_kwargs: {}
 expert: {}
 demos:
-  episodes: 60
+  episodes: 200
   workers: 2
   seed: 1000
   file: null

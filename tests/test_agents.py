@@ -75,6 +75,56 @@ def test_expert_succeeds(dig_env, seed):
     assert expert.plans >= 1 and expert.last_plan.success
 
 
+def test_expert_plans_with_a_rule5_margin(dig_env):
+    from excav_gym.config import RuleConfig
+
+    rules = RuleConfig()
+    assert ExpertConfig(push_margin=0.0).plan_rules(rules) is rules
+    tight = ExpertConfig(push_margin=0.1).plan_rules(rules)
+    assert tight.push_tol == pytest.approx(rules.push_tol - 0.1)
+    assert dataclasses.replace(tight, push_tol=rules.push_tol) == rules  # nothing else
+    # a plan for the tightened rules keeps the margin on the dense check; a default plan does not
+    from planners.check import check_samples
+    from planners.one_stage import check_setting, make_setting
+    from planners.one_stage import plan as one_stage_plan
+    from planners.request import PlanRequest
+    from excav_gym.terrain import parse_spec
+
+    def rule5_at(res, req, push_tol):
+        setting = check_setting(make_setting(req), req)
+        setting = dataclasses.replace(setting, rules=dataclasses.replace(rules, push_tol=push_tol))
+        t = np.linspace(0.0, res.duration, 241)
+        q, qd, qdd = res.sample(t)
+        return check_samples(setting, t, q[:, 1:4], qd[:, 1:4], qdd[:, 1:4]).violations["rule5"]
+
+    base = dict(terrain=parse_spec("flat:0.0"), start_x=0.7, kbf=(2.0, 2.5), seed=0)
+    req_tight = PlanRequest(**base, rules=tight)
+    req_plain = PlanRequest(**base, rules=rules)
+    tight_plan, plain_plan = one_stage_plan(req_tight), one_stage_plan(req_plain)
+    assert tight_plan.success and plain_plan.success
+    assert rule5_at(tight_plan, req_tight, -0.09) == 0.0
+    assert rule5_at(plain_plan, req_plain, -0.09) > 0.0
+
+
+def test_cost_penalty_env_reward():
+    from agents.envs import EnvFactory
+
+    plain, pen = EnvFactory(("flat",))(), EnvFactory(("flat",), cost_penalty=2.0)()
+    a = np.array([0.0, 0.6, -0.8, 0.9], np.float32)  # drives the bucket into the soil
+    plain.reset(seed=5)
+    pen.reset(seed=5)
+    seen = 0.0
+    for _ in range(25):
+        _, r0, *_, i0 = plain.step(a)
+        _, r1, *_, i1 = pen.step(a)
+        assert i1["cost"] == pytest.approx(i0["cost"])
+        assert r1 == pytest.approx(r0 - 2.0 * i0["cost"])
+        seen += i0["cost"]
+    assert seen > 0  # the check above compared a real penalty
+    plain.close()
+    pen.close()
+
+
 def test_expert_predict_interface_and_replan(dig_env):
     expert = PlannerExpert(dig_env, ExpertConfig(n_starts=4))
     obs, _ = dig_env.reset(seed=2)
@@ -225,6 +275,8 @@ def test_config_yaml_unknown_keys_and_values(tmp_path):
         ("algo_kwargs: {gamma_typo: 0.9}\n", "algo_kwargs.gamma_typo"),
         ("expert: {kpp: 1}\n", "expert.kpp"),
         ("train_terrains: [moon]\n", "train_terrains"),
+        ("cost_penalty: -1\n", "cost_penalty=-1.0 is invalid"),
+        ("expert: {push_margin: 0.7}\n", "push_margin=0.7 is invalid"),
     ]:
         p.write_text(text)
         with pytest.raises(ValueError, match=match):

@@ -1,0 +1,60 @@
+"""The sample-efficiency benchmark's accounting (no training: synthetic curves)."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "sample_efficiency.py"
+_spec = importlib.util.spec_from_file_location("sample_efficiency", _PATH)
+se = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(se)
+
+
+def _run(mode, curve, demo_steps=0, timesteps=100_000, seed=0):
+    rl = se.steps_to(curve)
+    return {"mode": mode, "seed": seed, "timesteps": timesteps, "curve": curve,
+            "rl_steps_to_80": rl, "demo_steps": demo_steps,
+            "steps_to_80": None if rl is None else rl + demo_steps, "wall_s": 1.0}
+
+
+def _curve(*pairs):
+    return [{"steps": s, "success_rate": r} for s, r in pairs]
+
+
+def test_steps_to_threshold():
+    assert se.steps_to(_curve((0, 0.1), (5000, 0.79), (10000, 0.8))) == 10000
+    assert se.steps_to(_curve((0, 0.0), (5000, 0.5))) is None
+
+
+def test_speedup_counts_demo_steps_and_bounds_scratch():
+    runs = [_run("none", _curve((0, 0.0), (50_000, 0.2), (100_000, 0.3))),
+            _run("bc", _curve((0, 0.9), (5000, 0.9)), demo_steps=10_000, timesteps=20_000)]
+    rows = {r["mode"]: r for r in se.summarise(runs, 20_000)}
+    # scratch never got there: its own 100k steps are the lower bound, not the 20k of bc
+    assert rows["bc"]["median_steps_to_80"] == 10_000
+    assert rows["bc"]["speedup_vs_scratch"] == pytest.approx(10.0)
+    assert rows["bc"]["speedup_kind"] == "lower bound"
+    runs[0] = _run("none", _curve((0, 0.0), (40_000, 0.85)))
+    rows = {r["mode"]: r for r in se.summarise(runs, 20_000)}
+    assert rows["bc"]["speedup_vs_scratch"] == pytest.approx(4.0)
+    assert rows["bc"]["speedup_kind"] == "exact"
+
+
+def test_include_checks_the_settings(tmp_path):
+    old = {"algo": "td3", "timesteps": 100_000, "every": 5000, "curve_episodes": 10,
+           "runs": [_run("none", _curve((0, 0.0)))]}
+    f = tmp_path / "scratch.json"
+    f.write_text(json.dumps(old))
+    a = SimpleNamespace(include=[f], algo="td3", every=5000, curve_episodes=10)
+    runs = se.included_runs(a)
+    assert runs[0]["timesteps"] == 100_000 and runs[0]["included_from"] == str(f)
+    with pytest.raises(ValueError, match="its every=5000 differs from this run's 2000"):
+        se.included_runs(SimpleNamespace(include=[f], algo="td3", every=2000, curve_episodes=10))
+    with pytest.raises(ValueError, match="cannot read it"):
+        se.included_runs(SimpleNamespace(include=[tmp_path / "no.json"], algo="td3", every=5000,
+                                         curve_episodes=10))

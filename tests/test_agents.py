@@ -84,11 +84,11 @@ def test_expert_plans_with_a_rule5_margin(dig_env):
     assert tight.push_tol == pytest.approx(rules.push_tol - 0.1)
     assert dataclasses.replace(tight, push_tol=rules.push_tol) == rules  # nothing else
     # a plan for the tightened rules keeps the margin on the dense check; a default plan does not
+    from excav_gym.terrain import parse_spec
     from planners.check import check_samples
     from planners.one_stage import check_setting, make_setting
     from planners.one_stage import plan as one_stage_plan
     from planners.request import PlanRequest
-    from excav_gym.terrain import parse_spec
 
     def rule5_at(res, req, push_tol):
         setting = check_setting(make_setting(req), req)

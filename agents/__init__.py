@@ -9,6 +9,7 @@ policy), :mod:`~agents.reference` (joint paths and controllers), :mod:`~agents.d
 :mod:`~agents.algos` (SB3 algorithms and defaults), :mod:`~agents.envs` (env
 factories), :mod:`~agents.config` (typed YAML config), :mod:`~agents.checkpoints`
 (atomic checkpoints), :mod:`~agents.callbacks` (progress, checkpoints, learning curve,
-BC regulariser), :mod:`~agents.train` (one run), :mod:`~agents.evaluate` (tables),
+BC regulariser), :mod:`~agents.train` (one run), :mod:`~agents.inference` (numpy copy of a policy for
+deployment-speed decisions), :mod:`~agents.evaluate` (tables),
 :mod:`~agents.plots` (figures), :mod:`~agents.cli` (``train.py``'s command line).
 """

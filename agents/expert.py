@@ -74,8 +74,8 @@ class ExpertConfig:
     plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
     wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
     digging piles soil up), else the next entry point is tried (and the plan with the
-    best margin used when none keeps it); ``push_margin``: rule 5 margin of the plans
-    (:meth:`plan_rules`).
+    best margin used when none keeps it); ``push_margin``/``exit_heading_margin_deg``: rule 5
+    and rule 7 margins of the plans (:meth:`plan_rules`).
     """
 
     kbf_margin: float = 0.22
@@ -97,6 +97,7 @@ class ExpertConfig:
     lift_turn: float = 0.04
     seed: int = 0
     push_margin: float = 0.1
+    exit_heading_margin_deg: float = 4.0
 
     def __post_init__(self) -> None:
         if not 0 < self.speed_frac <= 1 or not 0 < self.lift_frac <= 1:
@@ -105,15 +106,21 @@ class ExpertConfig:
             raise ValueError("kp and kbf_margin must be >= 0, min_band > 0")
         if not (math.isfinite(self.push_margin) and 0.0 <= self.push_margin < 0.5):
             raise ValueError(f"push_margin={self.push_margin!r} is invalid: allowed [0, 0.5)")
+        m = self.exit_heading_margin_deg
+        if not (math.isfinite(m) and 0.0 <= m < 30.0):
+            raise ValueError(f"exit_heading_margin_deg={m!r} is invalid: allowed [0, 30)")
 
     def plan_rules(self, rules):
         """The rules the expert plans with: ``rules`` with rule 5 tightened by
         ``push_margin`` (the planned tip motion keeps ``unit(t) . n_int(h) >= push_margin``
-        below the surface, so a learner that imitates it with a small direction error
-        still satisfies the environment's rule 5)."""
-        if self.push_margin == 0.0:
+        below the surface) and rule 7's exit-heading cone narrowed by
+        ``exit_heading_margin_deg``: a learner that imitates the plan with a small error
+        (or leaves the soil a little early) still satisfies the environment's rules."""
+        if self.push_margin == 0.0 and self.exit_heading_margin_deg == 0.0:
             return rules
-        return dataclasses.replace(rules, push_tol=rules.push_tol - self.push_margin)
+        return dataclasses.replace(
+            rules, push_tol=rules.push_tol - self.push_margin,
+            exit_heading_cone=rules.exit_heading_cone - math.radians(self.exit_heading_margin_deg))
 
 
 class PlannerExpert:

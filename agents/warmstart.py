@@ -10,7 +10,9 @@
 ``bc+demos``  both (the default of ``train.py``): the actor starts at the expert, the
               critic learns the expert's values before the actor follows its gradient.
 ``residual``  the agent acts in :class:`~agents.residual.ResidualExpert`: its action is
-              a bounded correction added to the expert's.
+              a bounded correction added to the expert's. The policy's output layer
+              starts at zero (:func:`zero_output`), so learning starts exactly at the
+              expert (a random initial correction would first have to be unlearned).
 
 A mode's ``apply(model, demos, cfg)`` returns a dict of what it did (for the run log).
 """
@@ -76,8 +78,41 @@ def pretrain_critic(model, steps: int, batch_size: int) -> None:
         del opt.step
 
 
+def zero_output(model, sac_log_std: float = -2.0) -> list[str]:
+    """Zero the deterministic action head of an SB3 SAC/TD3/PPO policy (weights and
+    bias of its last ``Linear``), so the deterministic action is 0 in scaled units for
+    every observation; SAC's log-std head gets bias ``sac_log_std`` (gentle exploration).
+    Returns the names of the zeroed layers."""
+    import torch
+
+    from agents.bc import algo_kind
+
+    kind = algo_kind(model)
+    if kind == "td3":
+        heads = {"actor.mu": model.actor.mu, "actor_target.mu": model.actor_target.mu}
+    elif kind == "sac":
+        heads = {"actor.mu": model.actor.mu}
+    else:
+        heads = {"policy.action_net": model.policy.action_net}
+    names = []
+    with torch.no_grad():
+        for name, mod in heads.items():
+            lin = [m for m in mod.modules() if isinstance(m, torch.nn.Linear)][-1]
+            lin.weight.zero_()
+            lin.bias.zero_()
+            names.append(name)
+        if kind == "sac":
+            model.actor.log_std.weight.zero_()
+            model.actor.log_std.bias.fill_(float(sac_log_std))
+    return names
+
+
 def _none(model, demos, cfg) -> dict:
     return {}
+
+
+def _residual(model, demos, cfg) -> dict:
+    return {"zeroed": zero_output(model)}
 
 
 def _bc(model, demos, cfg) -> dict:
@@ -111,7 +146,7 @@ WARM_STARTS: dict[str, WarmStart] = {
         WarmStart("bc+demos", "behaviour cloning and a demo-filled replay buffer", True,
                   OFF_POLICY, False, _bc_demos),
         WarmStart("residual", "learn a bounded correction to the planner expert's action",
-                  False, ("sac", "td3", "ppo"), True, _none),
+                  False, ("sac", "td3", "ppo"), True, _residual),
     )
 }
 

@@ -100,6 +100,30 @@ def markdown(rows: list[dict]) -> str:
     return "\n".join(out)
 
 
+def run_entry(run_dir: Path) -> dict:
+    """The benchmark's record of a finished ``train.py`` run folder (its config, learning
+    curve and, for modes that use them, its demonstration steps)."""
+    from agents import demos as demos_mod
+    from agents.config import load
+    from agents.warmstart import get
+
+    run_dir = Path(run_dir)
+    try:
+        cfg = load(run_dir / "config.yaml")
+        curve = json.loads((run_dir / "learning_curve.json").read_text())
+        status = json.loads((run_dir / "status.json").read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"{run_dir} is not a finished run folder ({err})") from None
+    extra = 0
+    if get(cfg.warmstart, cfg.algo).needs_demos:
+        extra = len(demos_mod.load(run_dir / "demos.npz"))
+    rl = steps_to(curve)
+    return {"mode": cfg.warmstart, "seed": cfg.seed, "timesteps": cfg.timesteps,
+            "run": str(run_dir), "curve": curve, "rl_steps_to_80": rl, "demo_steps": extra,
+            "steps_to_80": None if rl is None else rl + extra,
+            "wall_s": float(status.get("wall_s", 0.0))}
+
+
 def included_runs(a) -> list[dict]:
     """Runs of the ``--include`` files; ``ValueError`` when one does not match ``a``."""
     runs = []
@@ -132,6 +156,9 @@ def main(argv=None) -> int:
     p.add_argument("--include", type=Path, action="append", default=[],
                    help="runs of an earlier output JSON (same --algo/--every/--curve-episodes;"
                         " its own --timesteps) to summarise with these (repeatable)")
+    p.add_argument("--from-runs", type=Path, nargs="+", default=None, metavar="RUN_DIR",
+                   help="summarise these finished train.py run folders (e.g. one continued "
+                        "with --resume --timesteps N) instead of training")
     p.add_argument("--tiny", action="store_true", help="smoke-test settings (minutes)")
     a = p.parse_args(argv)
     if a.tiny:
@@ -153,6 +180,9 @@ def main(argv=None) -> int:
             raise ValueError("--timesteps and --every must be positive")
         base = load(a.config) if a.config else TrainConfig(algo=a.algo)
         runs = included_runs(a)
+        if a.from_runs:
+            runs += [run_entry(d) for d in a.from_runs]
+            modes = []
     except ValueError as err:
         print(f"sample_efficiency.py: error: {err}", file=sys.stderr)
         return 2
@@ -200,6 +230,8 @@ def main(argv=None) -> int:
                          "wall_s": round(time.perf_counter() - t0, 1)})
             result["summary"] = summarise(runs, a.timesteps)
             write_json(a.out, result)
+    result["summary"] = summarise(runs, a.timesteps)
+    write_json(a.out, result)
     md = markdown(result["summary"])
     write_text(a.out.with_suffix(".md"), f"# Sample efficiency ({a.algo})\n\n{md}\n")
     curves = {}

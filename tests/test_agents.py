@@ -79,7 +79,10 @@ def test_expert_plans_with_a_rule5_margin(dig_env):
     from excav_gym.config import RuleConfig
 
     rules = RuleConfig()
-    assert ExpertConfig(push_margin=0.0).plan_rules(rules) is rules
+    assert ExpertConfig(push_margin=0.0, exit_heading_margin_deg=0.0).plan_rules(rules) is rules
+    cone = ExpertConfig(push_margin=0.0, exit_heading_margin_deg=5.0).plan_rules(rules)
+    assert cone.exit_heading_cone == pytest.approx(rules.exit_heading_cone - np.radians(5.0))
+    assert dataclasses.replace(cone, exit_heading_cone=rules.exit_heading_cone) == rules
     tight = ExpertConfig(push_margin=0.1).plan_rules(rules)
     assert tight.push_tol == pytest.approx(rules.push_tol - 0.1)
     assert dataclasses.replace(tight, push_tol=rules.push_tol) == rules  # nothing else
@@ -244,6 +247,24 @@ def test_warmstart_registry_and_compatibility():
     assert warmstart.get("bc", "ppo").needs_demos
 
 
+@pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
+def test_residual_mode_starts_with_a_zero_correction(algo):
+    from agents.algos import make_model
+
+    env = BoxEnv(low=-1.0, high=1.0)
+    extra = {"n_steps": 64, "batch_size": 64} if algo == "ppo" else {"buffer_size": 100}
+    model = make_model(algo, env, 0, warm=True, overrides={**extra, "policy_kwargs": {"net_arch": [16]}})
+    obs = np.random.default_rng(0).uniform(-1, 1, (20, 37)).astype(np.float32)
+    assert np.max(np.abs(model.predict(obs, deterministic=True)[0])) > 1e-4  # random init
+    cfg = TrainConfig(algo=algo, warmstart="residual")
+    info = warmstart.get("residual", algo).apply(model, None, cfg)
+    assert info["zeroed"]
+    np.testing.assert_allclose(model.predict(obs, deterministic=True)[0], 0.0, atol=1e-7)
+    if algo == "sac":  # it still explores, gently
+        _, log_std, _ = model.actor.get_action_dist_params(torch.as_tensor(obs))
+        np.testing.assert_allclose(log_std.detach().numpy(), -2.0)
+
+
 def test_residual_wrapper_zero_correction_is_the_expert():
     from agents.residual import ResidualExpert
 
@@ -277,6 +298,7 @@ def test_config_yaml_unknown_keys_and_values(tmp_path):
         ("train_terrains: [moon]\n", "train_terrains"),
         ("cost_penalty: -1\n", "cost_penalty=-1.0 is invalid"),
         ("expert: {push_margin: 0.7}\n", "push_margin=0.7 is invalid"),
+        ("expert: {exit_heading_margin_deg: 40}\n", "exit_heading_margin_deg=40 is invalid"),
     ]:
         p.write_text(text)
         with pytest.raises(ValueError, match=match):

@@ -58,3 +58,20 @@ def test_include_checks_the_settings(tmp_path):
     with pytest.raises(ValueError, match="cannot read it"):
         se.included_runs(SimpleNamespace(include=[tmp_path / "no.json"], algo="td3", every=5000,
                                          curve_episodes=10))
+
+
+def test_run_entry_reads_a_run_folder(tmp_path):
+    from agents.checkpoints import write_json, write_text
+    from agents.config import TrainConfig, dump
+
+    d = tmp_path / "run"
+    d.mkdir()
+    write_text(d / "config.yaml", dump(TrainConfig(warmstart="none", timesteps=200_000, seed=3)))
+    write_json(d / "learning_curve.json", _curve((0, 0.0), (150_000, 0.9)))
+    write_json(d / "status.json", {"state": "complete", "wall_s": 12.5})
+    e = se.run_entry(d)
+    assert (e["mode"], e["seed"], e["timesteps"]) == ("none", 3, 200_000)
+    assert e["steps_to_80"] == 150_000 and e["demo_steps"] == 0 and e["wall_s"] == 12.5
+    (d / "status.json").unlink()
+    with pytest.raises(ValueError, match="is not a finished run folder"):
+        se.run_entry(d)

@@ -1,7 +1,7 @@
 """Behaviour cloning of SB3 policies on demonstrations (in place, on the policy itself).
 
 * SAC / TD3: the actor's deterministic action (SAC: ``tanh`` of the Gaussian mean; TD3:
-  the actor network) is fitted by mean-squared error to the demonstrated actions scaled
+  the actor network) is fitted by mean-squared error to the demonstrations' expert labels scaled
   as SB3 stores them (``policy.scale_action``, into ``[-1, 1]``). SAC's state-dependent
   log-std is pulled (weight 0.1) towards ``sac_log_std`` (default -1.5: std 0.22 before
   the tanh) - a moderate exploration level, neither the untrained ~1 that would turn
@@ -99,7 +99,7 @@ def clone(
     gen = torch.Generator().manual_seed(int(seed))
     obs = torch.as_tensor(demos.obs, dtype=torch.float32, device=device)
     target = torch.as_tensor(
-        np.clip(policy.scale_action(demos.actions.astype(np.float32)), -1.0, 1.0),
+        np.clip(policy.scale_action(demos.labels.astype(np.float32)), -1.0, 1.0),
         dtype=torch.float32, device=device,
     )
     n = len(obs)

@@ -132,7 +132,7 @@ class ActorGuard(BaseCallback):
             pol = model.policy
             self.obs = torch.as_tensor(self.demos.obs, dtype=torch.float32)
             self.target = torch.as_tensor(
-                np.clip(pol.scale_action(self.demos.actions.astype(np.float32)), -1, 1),
+                np.clip(pol.scale_action(self.demos.labels.astype(np.float32)), -1, 1),
                 dtype=torch.float32)
         opt = model.actor.optimizer
         orig = type(opt).step.__get__(opt)

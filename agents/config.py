@@ -22,16 +22,21 @@ from excav_gym.envs.config import TERRAIN_KINDS
 @dataclass(frozen=True)
 class DemoConfig:
     """Expert demonstrations: ``episodes`` successful episodes on resets seeded from
-    ``seed`` (on the training terrains), collected by ``workers`` processes; or read
-    from ``file`` (a ``.npz`` from :func:`agents.demos.save`) instead."""
+    ``seed`` (on the training terrains), collected by ``workers`` processes, the executed
+    actions with Gaussian ``noise`` (std, labels stay the expert's: DART); or read from
+    ``file`` (a ``.npz`` from :func:`agents.demos.save`) instead."""
 
     episodes: int = 200
     workers: int = 2
     seed: int = 1000
+    noise: float = 0.0
     file: str | None = None
 
     def __post_init__(self) -> None:
         _int_min("demos.episodes", self.episodes, 1)
+        if not (isinstance(self.noise, int | float) and not isinstance(self.noise, bool)
+                and 0.0 <= self.noise <= 1.0):
+            raise ValueError(f"demos.noise={self.noise!r} is invalid: allowed [0, 1]")
         _int_min("demos.workers", self.workers, 1)
         _int_min("demos.seed", self.seed, 0)
 

@@ -7,8 +7,8 @@ state feedback along the plan, so any state gets a label). With probability ``be
 (per episode) the expert's action is executed instead of the policy's, so early rounds
 stay near the expert's state distribution. The labelled states are added to the data
 set and the actor is cloned again (:func:`agents.bc.clone`, continuing from its
-weights). The returned set pairs visited states with *expert labels*: it is for
-behaviour cloning, not for a replay buffer (its actions were not all executed).
+weights). The returned set holds the visited states with the executed ``actions`` and
+the *expert* ``labels`` (what cloning fits).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from agents.expert import ExpertConfig, PlannerExpert
 def rollout_labels(model, env, expert: PlannerExpert, seed: int, use_expert: bool) -> dict:
     """One episode: states, expert labels, outcome."""
     obs, info = env.reset(seed=seed)
-    states, labels, rewards = [], [], []
+    states, labels, actions, rewards = [], [], [], []
     first, done = True, False
     while not done:
         label = expert.act(obs, new_episode=first)
@@ -34,11 +34,13 @@ def rollout_labels(model, env, expert: PlannerExpert, seed: int, use_expert: boo
             act, _ = model.predict(obs, deterministic=True)
         states.append(np.asarray(obs, dtype=np.float32))
         labels.append(label)
+        actions.append(np.clip(np.asarray(act, dtype=np.float32), -1.0, 1.0))
         obs, r, term, trunc, info = env.step(act)
         rewards.append(float(r))
         done = term or trunc
     states.append(np.asarray(obs, dtype=np.float32))
-    return {"obs": np.array(states), "labels": np.array(labels), "rewards": rewards,
+    return {"obs": np.array(states), "labels": np.array(labels), "actions": np.array(actions),
+            "rewards": rewards,
             "terminated": bool(term), "success": bool(info["is_success"]),
             "kbf": float(info["kbf"]), "seed": seed}
 
@@ -52,7 +54,8 @@ def _as_set(eps: list[dict]) -> DemoSet:
         terms = np.zeros(n, dtype=bool)
         terms[-1] = e["terminated"]
         parts.append(DemoSet(
-            obs=e["obs"][:-1], next_obs=e["obs"][1:], actions=e["labels"].astype(np.float32),
+            obs=e["obs"][:-1], next_obs=e["obs"][1:], actions=e["actions"].astype(np.float32),
+            labels=e["labels"].astype(np.float32),
             rewards=np.asarray(e["rewards"], dtype=np.float32), dones=dones, terminals=terms,
             episode=np.zeros(n, dtype=np.int64), episode_seeds=np.array([e["seed"]]),
             episode_success=np.array([e["success"]]), episode_kbf=np.array([e["kbf"]]),

@@ -2,13 +2,20 @@
 
 A :class:`DemoSet` holds transitions in time order with ``episode`` indices:
 ``obs``/``next_obs`` ``[N, obs_dim]`` float32, ``actions`` ``[N, 4]`` float32 (the
-environment's normalised actions), ``rewards`` ``[N]``, ``dones`` ``[N]`` (the episode
+environment's normalised actions, as executed), ``labels`` ``[N, 4]`` float32 (the
+expert's action in that state: what behaviour cloning fits; equal to ``actions`` unless
+the collection injected noise), ``rewards`` ``[N]``, ``dones`` ``[N]`` (the episode
 ended at this step), ``terminals`` ``[N]`` (it ended by termination, not the time limit:
 what a replay buffer bootstraps on), ``episode`` ``[N]`` int, plus per-episode
 ``episode_seeds``, ``episode_success``, ``episode_kbf`` and ``episode_return``.
 
 :func:`collect` runs :class:`~agents.expert.PlannerExpert` episodes on seeded resets in a
-process pool (one env and expert per worker, a tqdm bar over episodes); :func:`save`
+process pool (one env and expert per worker, a tqdm bar over episodes). With ``noise > 0``
+the executed action is the expert's plus Gaussian noise of that std (clipped to
+``[-1, 1]``, seeded per episode) while the label stays the expert's action (DART, Laskey
+et al. 2017): the demonstrations then also cover the states just off the expert's path,
+labelled with the expert's correction back, which is what a cloned policy needs when its
+own small errors take it there; :func:`save`
 writes through a temporary file and ``os.replace``; :func:`load` validates the file and
 raises ``ValueError`` naming it when it is missing, unreadable or inconsistent.
 """
@@ -25,9 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-ARRAYS = ("obs", "next_obs", "actions", "rewards", "dones", "terminals", "episode")
+ARRAYS = ("obs", "next_obs", "actions", "labels", "rewards", "dones", "terminals", "episode")
 EPISODE_ARRAYS = ("episode_seeds", "episode_success", "episode_kbf", "episode_return")
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 _THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
@@ -36,6 +43,7 @@ class DemoSet:
     obs: np.ndarray
     next_obs: np.ndarray
     actions: np.ndarray
+    labels: np.ndarray
     rewards: np.ndarray
     dones: np.ndarray
     terminals: np.ndarray
@@ -67,8 +75,10 @@ class DemoSet:
                 f"{name}: obs {self.obs.shape} / next_obs {self.next_obs.shape} do not match "
                 f"{n} actions"
             )
-        if self.actions.ndim != 2 or self.actions.shape[1] != 4:
-            raise ValueError(f"{name}: actions have shape {self.actions.shape}, expected [N, 4]")
+        for k in ("actions", "labels"):
+            a = getattr(self, k)
+            if a.ndim != 2 or a.shape != (n, 4):
+                raise ValueError(f"{name}: {k} have shape {a.shape}, expected ({n}, 4)")
         for k in ("rewards", "dones", "terminals", "episode"):
             if getattr(self, k).shape != (n,):
                 raise ValueError(f"{name}: {k} has shape {getattr(self, k).shape}, expected ({n},)")
@@ -78,11 +88,12 @@ class DemoSet:
                 raise ValueError(f"{name}: {k} has shape {getattr(self, k).shape}, expected ({m},)")
         if self.episode.min() < 0 or self.episode.max() >= m:
             raise ValueError(f"{name}: episode indices outside [0, {m})")
-        for k in ("obs", "next_obs", "actions", "rewards"):
+        for k in ("obs", "next_obs", "actions", "labels", "rewards"):
             if not np.all(np.isfinite(getattr(self, k))):
                 raise ValueError(f"{name}: {k} holds NaN or inf")
-        if np.any(np.abs(self.actions) > 1.0 + 1e-6):
-            raise ValueError(f"{name}: actions outside [-1, 1]")
+        for k in ("actions", "labels"):
+            if np.any(np.abs(getattr(self, k)) > 1.0 + 1e-6):
+                raise ValueError(f"{name}: {k} outside [-1, 1]")
         return self
 
     @classmethod
@@ -105,7 +116,7 @@ class DemoSet:
 _WORKER: dict = {}
 
 
-def _init_worker(kinds: tuple[str, ...], expert_kwargs: dict) -> None:
+def _init_worker(kinds: tuple[str, ...], expert_kwargs: dict, noise: float = 0.0) -> None:
     import torch
 
     torch.set_num_threads(1)
@@ -115,13 +126,14 @@ def _init_worker(kinds: tuple[str, ...], expert_kwargs: dict) -> None:
     env = make_env(kinds)
     _WORKER["env"] = env
     _WORKER["expert"] = PlannerExpert(env, ExpertConfig(**expert_kwargs))
+    _WORKER["noise"] = float(noise)
 
 
 def _episode(seed: int) -> dict:
     from agents.expert import run_episode
 
     env, expert = _WORKER["env"], _WORKER["expert"]
-    out = run_episode(env, expert, seed=seed)
+    out = run_episode(env, expert, seed=seed, noise=_WORKER.get("noise", 0.0))
     obs = np.asarray(out["obs"], dtype=np.float32)
     info = out["final_info"]
     last_obs = np.asarray(out["last_obs"], dtype=np.float32)
@@ -135,6 +147,7 @@ def _episode(seed: int) -> dict:
         "obs": obs,
         "next_obs": np.concatenate([obs[1:], last_obs[None]], axis=0),
         "actions": np.asarray(out["actions"], dtype=np.float32),
+        "labels": np.asarray(out["labels"], dtype=np.float32),
         "rewards": np.asarray(out["rewards"], dtype=np.float32),
         "dones": dones,
         "terminals": terminals,
@@ -147,7 +160,8 @@ def _episode(seed: int) -> dict:
 def _part(ep: dict) -> DemoSet:
     n = len(ep["actions"])
     return DemoSet(
-        obs=ep["obs"], next_obs=ep["next_obs"], actions=ep["actions"], rewards=ep["rewards"],
+        obs=ep["obs"], next_obs=ep["next_obs"], actions=ep["actions"], labels=ep["labels"],
+        rewards=ep["rewards"],
         dones=ep["dones"], terminals=ep["terminals"], episode=np.zeros(n, dtype=np.int64),
         episode_seeds=np.array([ep["seed"]], dtype=np.int64),
         episode_success=np.array([ep["success"]]),
@@ -166,14 +180,18 @@ def collect(
     expert: dict | None = None,
     progress: bool = True,
     max_attempts: int | None = None,
+    noise: float = 0.0,
 ) -> DemoSet:
     """``n_episodes`` expert episodes on resets seeded ``seed, seed+1, ...`` (failed
     episodes are skipped when ``only_success``; at most ``max_attempts`` resets, default
-    ``2 * n_episodes + 4``). ``workers <= 1`` runs in this process."""
+    ``2 * n_episodes + 4``). ``workers <= 1`` runs in this process. ``noise``: std of
+    the Gaussian noise added to the executed actions (labels stay the expert's)."""
     from tqdm import tqdm
 
     if n_episodes < 1:
         raise ValueError(f"n_episodes={n_episodes} is invalid: at least 1")
+    if not (np.isfinite(noise) and 0.0 <= noise <= 1.0):
+        raise ValueError(f"noise={noise!r} is invalid: allowed [0, 1]")
     kinds, expert = tuple(kinds), dict(expert or {})
     limit = max_attempts or 2 * n_episodes + 4
     kept: list[dict] = []
@@ -186,7 +204,7 @@ def collect(
             bar.update(1)
 
     if workers <= 1:
-        _init_worker(kinds, expert)
+        _init_worker(kinds, expert, noise)
         s = seed
         while len(kept) < n_episodes and attempted < limit:
             take(_episode(s))
@@ -196,7 +214,7 @@ def collect(
             os.environ.setdefault(var, "1")
         ctx = mp.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(kinds, expert)) as pool:
+                                 initargs=(kinds, expert, noise)) as pool:
             next_seed = seed
             while len(kept) < n_episodes and attempted < limit:
                 batch = min(limit - attempted, max(n_episodes - len(kept), workers))
@@ -240,10 +258,13 @@ def load(path: str | os.PathLike) -> DemoSet:
         raise ValueError(f"demonstration file {path} does not exist")
     try:
         with np.load(path, allow_pickle=False) as z:
-            missing = [k for k in ARRAYS + EPISODE_ARRAYS if k not in z.files]
+            # version 1 files have no labels: their actions are the expert's labels
+            need = [k for k in ARRAYS + EPISODE_ARRAYS if k != "labels"]
+            missing = [k for k in need if k not in z.files]
             if missing:
                 raise ValueError(f"demonstration file {path} lacks {', '.join(missing)}")
-            data = {k: np.asarray(z[k]) for k in ARRAYS + EPISODE_ARRAYS}
+            data = {k: np.asarray(z[k]) for k in need}
+            data["labels"] = np.asarray(z["labels"] if "labels" in z.files else z["actions"])
             attempted = int(z["attempted"]) if "attempted" in z.files else 0
     except ValueError as err:
         if str(err).startswith(f"demonstration file {path}"):
@@ -255,6 +276,7 @@ def load(path: str | os.PathLike) -> DemoSet:
         obs=data["obs"].astype(np.float32),
         next_obs=data["next_obs"].astype(np.float32),
         actions=data["actions"].astype(np.float32),
+        labels=data["labels"].astype(np.float32),
         rewards=data["rewards"].astype(np.float32),
         dones=data["dones"].astype(bool),
         terminals=data["terminals"].astype(bool),

@@ -353,16 +353,25 @@ class PlannerExpert:
         return self.act(obs, start), state
 
 
-def run_episode(env, expert: PlannerExpert, seed: int | None = None, record: bool = False):
-    """Run one expert episode; returns a dict of arrays (obs, actions, rewards, ...) and the
-    final info. ``seed`` seeds ``env.reset``."""
+def run_episode(env, expert: PlannerExpert, seed: int | None = None, record: bool = False,
+                noise: float = 0.0):
+    """Run one expert episode; returns a dict of arrays (obs, executed actions, expert
+    labels, rewards, ...) and the final info. ``seed`` seeds ``env.reset`` (and the
+    noise); ``noise``: std of Gaussian noise added to the executed action (clipped to
+    ``[-1, 1]``); the label is always the expert's own action."""
     obs, info = env.reset(seed=seed)
-    out = {"obs": [], "actions": [], "rewards": [], "infos": []}
+    rng = np.random.default_rng(None if seed is None else [int(seed), 7])
+    out = {"obs": [], "actions": [], "labels": [], "rewards": [], "infos": []}
     done, first = False, True
     while not done:
-        a = expert.act(obs, new_episode=first)
+        label = expert.act(obs, new_episode=first)
+        a = label
+        if noise > 0:
+            a = np.clip(label + noise * rng.standard_normal(label.shape), -1.0, 1.0)
+            a = a.astype(np.float32)
         first = False
         out["obs"].append(obs)
+        out["labels"].append(label)
         out["actions"].append(a)
         obs, r, term, trunc, info = env.step(a)
         out["rewards"].append(float(r))

@@ -280,7 +280,7 @@ def _setup(plan: Plan, session: int):
         else:
             d = cfg.demos
             demos = demos_mod.collect(d.episodes, d.seed, cfg.train_terrains, d.workers,
-                                      expert=dict(cfg.expert) or None)
+                                      expert=dict(cfg.expert) or None, noise=d.noise)
             _say(f"demonstrations: {demos.n_episodes} expert episodes ({len(demos)} steps; "
                  f"expert success {demos.n_episodes}/{demos.attempted})")
         demos_mod.save(demos, run_dir / "demos.npz")

@@ -192,7 +192,8 @@ def main(argv=None) -> int:
     if demo_file is None and any(get(m, a.algo).needs_demos for m in modes):
         demo_file = runs_dir / f"demos-{stamp}.npz"
         d = demos_mod.collect(a.demo_episodes, base.demos.seed, base.train_terrains,
-                              base.demos.workers)
+                              base.demos.workers, expert=dict(base.expert) or None,
+                              noise=base.demos.noise)
         demos_mod.save(d, demo_file)
     demo_steps = len(demos_mod.load(demo_file)) if demo_file else 0
     result = {"algo": a.algo, "threshold": THRESHOLD, "timesteps": a.timesteps,

@@ -34,7 +34,7 @@ def synthetic_demos(n=600, obs_dim=37, episodes=6, seed=0, low=-1.0, high=1.0) -
     terminals = dones.copy()
     terminals[-1] = False  # the last episode ends on the time limit
     return DemoSet(
-        obs=obs, next_obs=np.roll(obs, -1, 0), actions=actions,
+        obs=obs, next_obs=np.roll(obs, -1, 0), actions=actions, labels=actions.copy(),
         rewards=rng.normal(size=n).astype(np.float32), dones=dones, terminals=terminals,
         episode=ep, episode_seeds=np.arange(episodes), episode_success=np.ones(episodes, bool),
         episode_kbf=np.ones(episodes), episode_return=np.zeros(episodes), attempted=episodes,
@@ -159,7 +159,26 @@ def test_demos_save_load_roundtrip(tmp_path):
     e = demos.load(p)
     assert len(e) == len(d) and e.n_episodes == d.n_episodes
     np.testing.assert_array_equal(e.actions, d.actions)
+    np.testing.assert_array_equal(e.labels, d.labels)
     np.testing.assert_array_equal(e.terminals, d.terminals)
+    # a version-1 file (no labels) reads its actions as the labels
+    z = dict(np.load(p))
+    del z["labels"]
+    z["format_version"] = np.array(1)
+    np.savez(tmp_path / "v1.npz", **z)
+    np.testing.assert_array_equal(demos.load(tmp_path / "v1.npz").labels, d.actions)
+
+
+def test_noisy_expert_episode_keeps_expert_labels(dig_env):
+    out = run_episode(dig_env, PlannerExpert(dig_env), seed=1, noise=0.1)
+    acts, labels = np.array(out["actions"]), np.array(out["labels"])
+    assert acts.shape == labels.shape and np.all(np.abs(acts) <= 1.0)
+    diff = acts - labels
+    assert 0.05 < np.std(diff[np.abs(labels) < 0.9]) < 0.15  # the executed actions are noisy
+    quiet = run_episode(dig_env, PlannerExpert(dig_env), seed=1)
+    np.testing.assert_array_equal(np.array(quiet["actions"]), np.array(quiet["labels"]))
+    with pytest.raises(ValueError, match="noise=2.0 is invalid"):
+        demos.collect(1, noise=2.0, progress=False)
 
 
 def test_demos_missing_or_corrupt_name_the_file(tmp_path):
@@ -195,14 +214,18 @@ def test_bc_loss_falls_and_reproduces_actions(algo):
     from agents.algos import make_model
 
     d = synthetic_demos(n=800)
+    # executed actions are the labels plus noise (DART): cloning must fit the labels
+    noisy = np.clip(d.labels + np.random.default_rng(3).normal(0, 0.3, d.labels.shape), -1, 1)
+    d = dataclasses.replace(d, actions=noisy.astype(np.float32))
     model = make_model(algo, BoxEnv(low=-1.0, high=1.0), 0, warm=True,
                        overrides={"policy_kwargs": {"net_arch": [64, 64]}})
     res = bc.clone(model, d, epochs=60, batch_size=64, lr=3e-3)
     assert res.losses[-1] < 0.2 * res.losses[0]
     pred = bc.predict_scaled(model, d.obs)
-    assert np.mean(np.abs(pred - d.actions)) < 0.08
+    assert np.mean(np.abs(pred - d.labels)) < 0.08
+    assert np.mean(np.abs(pred - d.actions)) > 0.15  # not the noisy executed actions
     act, _ = model.predict(d.obs[:50], deterministic=True)
-    assert np.mean(np.abs(act - d.actions[:50])) < 0.1
+    assert np.mean(np.abs(act - d.labels[:50])) < 0.1
 
 
 def test_bc_ppo_log_likelihood_keeps_log_std():
@@ -299,6 +322,7 @@ def test_config_yaml_unknown_keys_and_values(tmp_path):
         ("cost_penalty: -1\n", "cost_penalty=-1.0 is invalid"),
         ("expert: {push_margin: 0.7}\n", "push_margin=0.7 is invalid"),
         ("expert: {exit_heading_margin_deg: 40}\n", "exit_heading_margin_deg=40 is invalid"),
+        ("demos: {noise: -0.1}\n", "demos.noise=-0.1 is invalid"),
     ]:
         p.write_text(text)
         with pytest.raises(ValueError, match=match):

@@ -97,7 +97,7 @@ class ExpertConfig:
     lift_turn: float = 0.04
     seed: int = 0
     push_margin: float = 0.1
-    exit_heading_margin_deg: float = 4.0
+    exit_heading_margin_deg: float = 0.0
 
     def __post_init__(self) -> None:
         if not 0 < self.speed_frac <= 1 or not 0 < self.lift_frac <= 1:

@@ -101,6 +101,25 @@ class LearningCurve(BaseCallback):
         return True
 
 
+def _q_scale(critic, obs, act) -> float:
+    """TD3+BC's normaliser: ``mean |Q(s, a)|`` (floored at 1: a young critic's near-zero
+    Q would blow the weight up)."""
+    with torch.no_grad():
+        return float(critic.q1_forward(obs, act).abs().mean().clamp_min(1.0))
+
+
+def _action_gradient_scale(critic, obs, act) -> float:
+    """``mean ||dQ/da||`` at ``(s, a)`` (floored at 1e-6): with it the Q term's pull on the
+    actor's action is ~unit size whatever the critic's slope."""
+    a = act.clone().requires_grad_(True)
+    (g,) = torch.autograd.grad(critic.q1_forward(obs, a).sum(), a)
+    return float(g.norm(dim=1).mean().clamp_min(1e-6))
+
+
+REG_NORMS = {"q": _q_scale, "dq_da": _action_gradient_scale}
+"""Name -> ``(critic, obs, actions) -> scale`` normalising the Q term of the actor loss."""
+
+
 class ActorGuard(BaseCallback):
     """Keep a warm-started SAC/TD3 actor near the expert while RL fine-tunes it.
 
@@ -112,14 +131,18 @@ class ActorGuard(BaseCallback):
     * with ``alpha > 0`` the gradient becomes TD3+BC's (Fujimoto & Gu, 2021):
       ``lambda * grad(actor loss) + grad(MSE(pi(s_d), a_d))`` on a batch of
       demonstrations, ``lambda = alpha / max(mean |Q(s_d, pi(s_d))|, 1)`` (the floor:
-      a young critic's near-zero Q would blow lambda up), in one Adam step
+      a young critic's near-zero Q would blow lambda up) or, with ``norm="dq_da"``,
+      ``lambda = alpha / mean ||dQ/da||`` (:data:`REG_NORMS`), in one Adam step
       (two separate steps would not weigh the terms: Adam normalises each);
     * the step uses the learning rate times ``lr_scale``.
     """
 
     def __init__(self, demos=None, alpha: float = 0.0, freeze: int = 0, lr_scale: float = 1.0,
-                 batch_size: int = 256, seed: int = 0):
+                 batch_size: int = 256, seed: int = 0, norm: str = "q"):
         super().__init__()
+        if norm not in REG_NORMS:
+            raise ValueError(f"norm={norm!r} is invalid; allowed: {', '.join(REG_NORMS)}")
+        self.norm = norm
         self.demos, self.alpha = demos, float(alpha)
         self.freeze, self.lr_scale = int(freeze), float(lr_scale)
         self.batch_size = int(batch_size)
@@ -160,9 +183,7 @@ class ActorGuard(BaseCallback):
         idx = torch.as_tensor(self.rng.integers(len(self.obs), size=self.batch_size))
         obs, target = self.obs[idx], self.target[idx]
         pred = actor(obs, deterministic=True) if self.kind == "sac" else actor(obs)
-        with torch.no_grad():
-            q = model.critic.q1_forward(obs, pred).abs().mean().clamp_min(1.0)
-            lam = self.alpha / float(q)
+        lam = self.alpha / REG_NORMS[self.norm](model.critic, obs, pred.detach())
         for p in actor.parameters():
             if p.grad is not None:
                 p.grad.mul_(lam)

@@ -29,7 +29,7 @@ class DemoConfig:
     episodes: int = 200
     workers: int = 2
     seed: int = 1000
-    noise: float = 0.0
+    noise: float = 0.03
     file: str | None = None
 
     def __post_init__(self) -> None:
@@ -52,7 +52,10 @@ class BCConfig:
     (episodes per round, probability an episode is driven by the expert);
     ``reg_alpha``: while RL trains, the actor's gradient is TD3+BC's with this alpha
     (behaviour cloning on the demonstrations weighed against the normalised Q term;
-    0: off); ``freeze_steps``/``actor_lr_scale``: the actor's optimizer step is skipped
+    0: off), the Q term normalised by ``reg_norm`` (``"q"``: TD3+BC's ``mean |Q|``;
+    ``"dq_da"``: the mean norm of the critic's action gradient, which bounds how far the
+    Q term can pull the actor from the demonstrations, ~``alpha`` in scaled action units,
+    whatever the critic's slope); ``freeze_steps``/``actor_lr_scale``: the actor's optimizer step is skipped
     for the first ``freeze_steps`` RL steps and then taken at ``actor_lr_scale`` x the
     learning rate (SAC/TD3 warm starts; see :class:`agents.callbacks.ActorGuard`).
     """
@@ -67,10 +70,16 @@ class BCConfig:
     dagger_episodes: int = 8
     dagger_beta: float = 0.3
     reg_alpha: float = 0.05
+    reg_norm: str = "q"
     freeze_steps: int = 2000
     actor_lr_scale: float = 0.1
 
     def __post_init__(self) -> None:
+        from agents.callbacks import REG_NORMS
+
+        if self.reg_norm not in REG_NORMS:
+            raise ValueError(f"bc.reg_norm={self.reg_norm!r} is invalid; allowed: "
+                             f"{', '.join(REG_NORMS)}")
         _int_min("bc.epochs", self.epochs, 0)
         _int_min("bc.batch_size", self.batch_size, 1)
         _pos("bc.lr", self.lr)

@@ -19,6 +19,7 @@ demos:
   episodes: 200
   workers: 2
   seed: 1000
+  noise: 0.03
   file: null
 bc:
   epochs: 200
@@ -31,6 +32,7 @@ bc:
   dagger_episodes: 8
   dagger_beta: 0.3
   reg_alpha: 0.05
+  reg_norm: q
   freeze_steps: 2000
   actor_lr_scale: 0.1
 eval:

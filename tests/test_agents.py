@@ -422,3 +422,21 @@ def test_evaluation_table_has_every_column(tmp_path):
 
     paths = plots.bucket_paths(res["records"], tmp_path)
     assert paths and all(p.is_file() for p in paths)
+
+
+# --------------------------------------------------------------------- actor guard
+def test_reg_norms_scale_the_q_term():
+    from agents.callbacks import REG_NORMS, ActorGuard
+
+    class Critic:  # Q(s, a) = 3 * sum(a) + 10: |Q| ~ 10, ||dQ/da|| = 3 * sqrt(4) = 6
+        def q1_forward(self, obs, act):
+            return 3.0 * act.sum(dim=1, keepdim=True) + 10.0
+
+    obs = torch.zeros(8, 5)
+    act = torch.zeros(8, 4, requires_grad=False)
+    assert REG_NORMS["q"](Critic(), obs, act) == pytest.approx(10.0)
+    assert REG_NORMS["dq_da"](Critic(), obs, act) == pytest.approx(6.0)
+    with pytest.raises(ValueError, match="norm='abs' is invalid; allowed: q, dq_da"):
+        ActorGuard(norm="abs")
+    with pytest.raises(ValueError, match="bc.reg_norm='abs' is invalid"):
+        from_mapping(TrainConfig, {"bc": {"reg_norm": "abs"}})

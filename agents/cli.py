@@ -2,7 +2,8 @@
 
 With no arguments it runs the built-in default job (:class:`agents.config.TrainConfig`
 defaults): collect 200 expert demonstrations (plans with a rule-5 margin, so a learner
-that imitates them with a small error still keeps rule 5), warm-start TD3 from them
+that imitates them with a small error still keeps rule 5; executed actions with noise
+0.03, expert labels: DART), warm-start TD3 from them
 (behaviour cloning + demonstrations in the replay buffer + a critic-only warm-up), train
 10k env steps on the cost-penalised reward with the actor guarded
 (:class:`agents.callbacks.ActorGuard`), evaluate against the planner

@@ -221,14 +221,7 @@ def main(argv=None) -> int:
                 return 2
             if code != 0:
                 return code
-            curve = json.loads((run_dir / "learning_curve.json").read_text())
-            rl = steps_to(curve)
-            extra = demo_steps if get(mode, a.algo).needs_demos else 0
-            runs.append({"mode": mode, "seed": seed, "timesteps": a.timesteps,
-                         "run": str(run_dir), "curve": curve,
-                         "rl_steps_to_80": rl, "demo_steps": extra,
-                         "steps_to_80": None if rl is None else rl + extra,
-                         "wall_s": round(time.perf_counter() - t0, 1)})
+            runs.append({**run_entry(run_dir), "wall_s": round(time.perf_counter() - t0, 1)})
             result["summary"] = summarise(runs, a.timesteps)
             write_json(a.out, result)
     result["summary"] = summarise(runs, a.timesteps)

@@ -75,7 +75,11 @@ class ExpertConfig:
     wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
     digging piles soil up), else the next entry point is tried (and the plan with the
     best margin used when none keeps it); ``push_margin``/``exit_heading_margin_deg``: rule 5
-    and rule 7 margins of the plans (:meth:`plan_rules`).
+    and rule 7 margins of the plans (:meth:`plan_rules`); ``smooth_entry``: the pre-entry
+    heading is extrapolated back from the plan's initial heading rate, so the entry
+    line joins the plan without a jump in the joint velocities (``False``: the plan's
+    first heading, a jump of ~0.2-0.3 in the wrist action a cloned policy blurs into a
+    rule-4 turn).
     """
 
     kbf_margin: float = 0.22
@@ -98,6 +102,7 @@ class ExpertConfig:
     seed: int = 0
     push_margin: float = 0.1
     exit_heading_margin_deg: float = 0.0
+    smooth_entry: bool = True
 
     def __post_init__(self) -> None:
         if not 0 < self.speed_frac <= 1 or not 0 < self.lift_frac <= 1:
@@ -290,8 +295,11 @@ class PlannerExpert:
         return math.cos(ang), math.sin(ang)
 
     def _pre_entry(self, q_plan: np.ndarray) -> np.ndarray:
-        """Joints with the tip ``pre_entry`` m back along the plan's entry direction and
-        the entry heading."""
+        """Joints with the tip ``pre_entry`` m back along the plan's entry direction; the
+        heading is the plan's first heading, extrapolated back at the plan's initial
+        heading rate (rad per metre of tip travel) when ``smooth_entry``, so the straight
+        entry line joins the plan without a jump in the joint velocities (a jump a learner
+        blurs over a step, turning the tip against rule 4)."""
         arm = self.arm
         q0 = q_plan[0]
         rz = arm.tip_rz(q_plan)
@@ -300,8 +308,13 @@ class PlannerExpert:
         v = rz[far[0]] - rz[0] if len(far) else np.array([0.0, -1.0])
         v = v / max(float(np.hypot(*v)), 1e-9)
         p = rz[0] - self.cfg.pre_entry * v
+        h0 = float(arm.heading_angle(q0))
+        if self.cfg.smooth_entry and len(far):
+            k = int(far[0])
+            dh = (float(arm.heading_angle(q_plan[k])) - h0 + math.pi) % (2 * math.pi) - math.pi
+            h0 -= self.cfg.pre_entry * dh / float(np.sum(np.linalg.norm(np.diff(rz[: k + 1], axis=0), axis=1)))
         try:
-            return arm.ik(p[0], p[1], float(arm.heading_angle(q0)), q0[0], True, near=q0)
+            return arm.ik(p[0], p[1], h0, q0[0], True, near=q0)
         except ValueError:
             return q0
 

@@ -109,6 +109,30 @@ def test_expert_plans_with_a_rule5_margin(dig_env):
     assert rule5_at(plain_plan, req_plain, -0.09) > 0.0
 
 
+def _entry_jump(env, cfg: ExpertConfig, seed: int) -> float:
+    """Largest step change of the expert's wrist action over the approach -> dig switch."""
+    expert = PlannerExpert(env, cfg)
+    obs, _ = env.reset(seed=seed)
+    acts, phases, first, done = [], [], True, False
+    while not done and len(acts) < 60:
+        a = expert.act(obs, first)
+        first = False
+        acts.append(a)
+        phases.append(expert.phase)
+        obs, _, term, trunc, _ = env.step(a)
+        done = term or trunc
+    k = phases.index("dig")
+    wrist = np.array(acts)[max(k - 3, 0) : k + 4, 3]
+    return float(np.max(np.abs(np.diff(wrist))))
+
+
+def test_smooth_entry_joins_the_plan_without_a_velocity_jump(dig_env):
+    # the straight entry line ends at the plan's heading *rate*: no jump for a learner to blur
+    smooth = _entry_jump(dig_env, ExpertConfig(), 0)
+    plain = _entry_jump(dig_env, ExpertConfig(smooth_entry=False), 0)
+    assert smooth < 0.15 < plain, (smooth, plain)
+
+
 def test_cost_penalty_env_reward():
     from agents.envs import EnvFactory
 

@@ -26,7 +26,7 @@ class DemoConfig:
     actions with Gaussian ``noise`` (std, labels stay the expert's: DART); or read from
     ``file`` (a ``.npz`` from :func:`agents.demos.save`) instead."""
 
-    episodes: int = 200
+    episodes: int = 400
     workers: int = 2
     seed: int = 1000
     noise: float = 0.03

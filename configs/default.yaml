@@ -16,7 +16,7 @@ cost_penalty: 1.0
 algo_kwargs: {}
 expert: {}
 demos:
-  episodes: 200
+  episodes: 400
   workers: 2
   seed: 1000
   noise: 0.03

@@ -53,6 +53,8 @@ class DemoSet:
     episode_kbf: np.ndarray
     episode_return: np.ndarray
     attempted: int = 0
+    env_steps: int = 0
+    """Env steps the collection ran, dropped (failed) episodes included (0: unknown)."""
 
     def __len__(self) -> int:
         return int(len(self.actions))
@@ -60,6 +62,12 @@ class DemoSet:
     @property
     def n_episodes(self) -> int:
         return int(len(self.episode_seeds))
+
+    @property
+    def steps_used(self) -> int:
+        """Env steps these demonstrations cost: ``env_steps`` when recorded (it counts the
+        dropped episodes too), else the kept transitions."""
+        return max(int(self.env_steps), len(self))
 
     @property
     def success_rate(self) -> float:
@@ -97,9 +105,11 @@ class DemoSet:
         return self
 
     @classmethod
-    def concat(cls, parts: list[DemoSet], attempted: int | None = None) -> DemoSet:
+    def concat(cls, parts: list[DemoSet], attempted: int | None = None,
+               env_steps: int | None = None) -> DemoSet:
         """Join episode-wise sets, renumbering episodes."""
-        out: dict[str, list] = {f.name: [] for f in fields(cls) if f.name != "attempted"}
+        out: dict[str, list] = {f.name: [] for f in fields(cls)
+                                if f.name not in ("attempted", "env_steps")}
         offset = 0
         for p in parts:
             for k in ARRAYS:
@@ -109,7 +119,8 @@ class DemoSet:
             offset += p.n_episodes
         arrays = {k: np.concatenate(v) if v else np.zeros(0) for k, v in out.items()}
         att = sum(p.attempted for p in parts) if attempted is None else attempted
-        return cls(**arrays, attempted=att)
+        steps = sum(p.steps_used for p in parts) if env_steps is None else env_steps
+        return cls(**arrays, attempted=att, env_steps=steps)
 
 
 # --------------------------------------------------------------------- collection
@@ -168,6 +179,7 @@ def _part(ep: dict) -> DemoSet:
         episode_kbf=np.array([ep["kbf"]], dtype=np.float64),
         episode_return=np.array([ep["return"]], dtype=np.float64),
         attempted=1,
+        env_steps=n,
     )
 
 
@@ -195,10 +207,12 @@ def collect(
     kinds, expert = tuple(kinds), dict(expert or {})
     limit = max_attempts or 2 * n_episodes + 4
     kept: list[dict] = []
-    attempted = 0
+    attempted, used = 0, 0
     bar = tqdm(total=n_episodes, desc="expert demos", unit="ep", disable=not progress)
 
     def take(ep: dict) -> None:
+        nonlocal used
+        used += len(ep["actions"])
         if (ep["success"] or not only_success) and len(kept) < n_episodes:
             kept.append(ep)
             bar.update(1)
@@ -227,7 +241,7 @@ def collect(
     if not kept:
         raise RuntimeError(f"the expert succeeded in none of {attempted} episodes")
     kept.sort(key=lambda e: e["seed"])
-    return DemoSet.concat([_part(e) for e in kept], attempted=attempted).check()
+    return DemoSet.concat([_part(e) for e in kept], attempted=attempted, env_steps=used).check()
 
 
 # --------------------------------------------------------------------- files
@@ -242,6 +256,7 @@ def save(demos: DemoSet, path: str | os.PathLike) -> Path:
                 f,
                 format_version=np.array(FORMAT_VERSION),
                 attempted=np.array(demos.attempted),
+                env_steps=np.array(demos.env_steps),
                 **{k: getattr(demos, k) for k in ARRAYS + EPISODE_ARRAYS},
             )
         os.replace(tmp, path)
@@ -266,6 +281,7 @@ def load(path: str | os.PathLike) -> DemoSet:
             data = {k: np.asarray(z[k]) for k in need}
             data["labels"] = np.asarray(z["labels"] if "labels" in z.files else z["actions"])
             attempted = int(z["attempted"]) if "attempted" in z.files else 0
+            env_steps = int(z["env_steps"]) if "env_steps" in z.files else 0
     except ValueError as err:
         if str(err).startswith(f"demonstration file {path}"):
             raise
@@ -286,5 +302,6 @@ def load(path: str | os.PathLike) -> DemoSet:
         episode_kbf=data["episode_kbf"].astype(np.float64),
         episode_return=data["episode_return"].astype(np.float64),
         attempted=attempted,
+        env_steps=env_steps,
     )
     return demos.check(f"demonstration file {path}")

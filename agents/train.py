@@ -282,7 +282,8 @@ def _setup(plan: Plan, session: int):
             demos = demos_mod.collect(d.episodes, d.seed, cfg.train_terrains, d.workers,
                                       expert=dict(cfg.expert) or None, noise=d.noise)
             _say(f"demonstrations: {demos.n_episodes} expert episodes ({len(demos)} steps; "
-                 f"expert success {demos.n_episodes}/{demos.attempted})")
+                 f"expert success {demos.n_episodes}/{demos.attempted}, "
+                 f"{demos.steps_used} env steps in all)")
         demos_mod.save(demos, run_dir / "demos.npz")
     model = make_model(cfg.algo, venv, cfg.seed, warm=cfg.warmstart != "none",
                        overrides=dict(cfg.algo_kwargs), noise=cfg.td3_noise)

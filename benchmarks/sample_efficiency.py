@@ -116,7 +116,7 @@ def run_entry(run_dir: Path) -> dict:
         raise ValueError(f"{run_dir} is not a finished run folder ({err})") from None
     extra = 0
     if get(cfg.warmstart, cfg.algo).needs_demos:
-        extra = len(demos_mod.load(run_dir / "demos.npz"))
+        extra = demos_mod.load(run_dir / "demos.npz").steps_used
     rl = steps_to(curve)
     return {"mode": cfg.warmstart, "seed": cfg.seed, "timesteps": cfg.timesteps,
             "run": str(run_dir), "curve": curve, "rl_steps_to_80": rl, "demo_steps": extra,
@@ -195,7 +195,7 @@ def main(argv=None) -> int:
                               base.demos.workers, expert=dict(base.expert) or None,
                               noise=base.demos.noise)
         demos_mod.save(d, demo_file)
-    demo_steps = len(demos_mod.load(demo_file)) if demo_file else 0
+    demo_steps = demos_mod.load(demo_file).steps_used if demo_file else 0  # dropped episodes too
     result = {"algo": a.algo, "threshold": THRESHOLD, "timesteps": a.timesteps,
               "every": a.every, "curve_episodes": a.curve_episodes,
               "demos": str(demo_file) if demo_file else None, "demo_steps": demo_steps,

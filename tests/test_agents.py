@@ -191,6 +191,11 @@ def test_demos_save_load_roundtrip(tmp_path):
     z["format_version"] = np.array(1)
     np.savez(tmp_path / "v1.npz", **z)
     np.testing.assert_array_equal(demos.load(tmp_path / "v1.npz").labels, d.actions)
+    # env steps spent (dropped episodes included) survive the file; older files: the kept ones
+    d2 = dataclasses.replace(d, env_steps=len(d) + 250)
+    assert demos.load(demos.save(d2, tmp_path / "s.npz")).steps_used == len(d) + 250
+    assert demos.load(tmp_path / "v1.npz").steps_used == len(d)
+    assert DemoSet.concat([d2, d]).steps_used == 2 * len(d) + 250
 
 
 def test_noisy_expert_episode_keeps_expert_labels(dig_env):
@@ -230,6 +235,7 @@ def test_collect_in_a_process_pool(tmp_path):
     d = demos.collect(2, seed=0, kinds=("flat",), workers=2, progress=False)
     assert d.n_episodes == 2 and d.success_rate == 1.0
     assert d.dones.sum() == 2 and np.all(np.abs(d.actions) <= 1)
+    assert d.env_steps >= len(d)  # every episode the pool ran is counted
 
 
 # --------------------------------------------------------------------- BC

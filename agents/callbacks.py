@@ -134,11 +134,15 @@ class ActorGuard(BaseCallback):
       a young critic's near-zero Q would blow lambda up) or, with ``norm="dq_da"``,
       ``lambda = alpha / mean ||dQ/da||`` (:data:`REG_NORMS`), in one Adam step
       (two separate steps would not weigh the terms: Adam normalises each);
+    * with ``anchor > 0`` the gradient of ``anchor * MSE(pi(s_r), pi_0(s_r))`` on a batch
+      of replay states is added, ``pi_0`` the actor at the start of training (frozen): a
+      trust region around the warm start everywhere the policy goes, not only on the
+      demonstrated states;
     * the step uses the learning rate times ``lr_scale``.
     """
 
     def __init__(self, demos=None, alpha: float = 0.0, freeze: int = 0, lr_scale: float = 1.0,
-                 batch_size: int = 256, seed: int = 0, norm: str = "q"):
+                 batch_size: int = 256, seed: int = 0, norm: str = "q", anchor: float = 0.0):
         super().__init__()
         if norm not in REG_NORMS:
             raise ValueError(f"norm={norm!r} is invalid; allowed: {', '.join(REG_NORMS)}")
@@ -146,6 +150,7 @@ class ActorGuard(BaseCallback):
         self.demos, self.alpha = demos, float(alpha)
         self.freeze, self.lr_scale = int(freeze), float(lr_scale)
         self.batch_size = int(batch_size)
+        self.anchor = float(anchor)
         self.rng = np.random.default_rng(seed)
 
     def _on_training_start(self) -> None:
@@ -157,6 +162,10 @@ class ActorGuard(BaseCallback):
             self.target = torch.as_tensor(
                 np.clip(pol.scale_action(self.demos.labels.astype(np.float32)), -1, 1),
                 dtype=torch.float32)
+        if self.anchor > 0:
+            import copy
+
+            self.anchor_actor = copy.deepcopy(model.actor).requires_grad_(False)
         opt = model.actor.optimizer
         orig = type(opt).step.__get__(opt)
         guard = self
@@ -166,6 +175,8 @@ class ActorGuard(BaseCallback):
                 return None
             if guard.demos is not None and guard.alpha > 0:
                 guard._add_bc_gradient()
+            if guard.anchor > 0:
+                guard._add_anchor_gradient()
             saved = [g["lr"] for g in opt.param_groups]
             for g in opt.param_groups:
                 g["lr"] = g["lr"] * guard.lr_scale
@@ -188,6 +199,16 @@ class ActorGuard(BaseCallback):
             if p.grad is not None:
                 p.grad.mul_(lam)
         torch.nn.functional.mse_loss(pred, target).backward()
+
+    def _act(self, actor, obs):
+        return actor(obs, deterministic=True) if self.kind == "sac" else actor(obs)
+
+    def _add_anchor_gradient(self) -> None:
+        obs = self.model.replay_buffer.sample(self.batch_size).observations
+        with torch.no_grad():
+            ref = self._act(self.anchor_actor, obs)
+        loss = self.anchor * torch.nn.functional.mse_loss(self._act(self.model.actor, obs), ref)
+        loss.backward()
 
     def _on_training_end(self) -> None:
         opt = self.model.actor.optimizer

@@ -57,7 +57,10 @@ class BCConfig:
     Q term can pull the actor from the demonstrations, ~``alpha`` in scaled action units,
     whatever the critic's slope); ``freeze_steps``/``actor_lr_scale``: the actor's optimizer step is skipped
     for the first ``freeze_steps`` RL steps and then taken at ``actor_lr_scale`` x the
-    learning rate (SAC/TD3 warm starts; see :class:`agents.callbacks.ActorGuard`).
+    learning rate (SAC/TD3 warm starts; see :class:`agents.callbacks.ActorGuard`);
+    ``anchor``: weight of ``MSE(pi(s), pi_0(s))`` on *replay* states (``pi_0``: the actor
+    the session starts from, frozen), a trust region that also holds the actor off the
+    demonstrated states (0: off).
     """
 
     epochs: int = 200
@@ -73,6 +76,7 @@ class BCConfig:
     reg_norm: str = "q"
     freeze_steps: int = 2000
     actor_lr_scale: float = 0.1
+    anchor: float = 0.0
 
     def __post_init__(self) -> None:
         from agents.callbacks import REG_NORMS
@@ -95,6 +99,9 @@ class BCConfig:
             raise ValueError(f"bc.reg_alpha={self.reg_alpha!r} is invalid: a number >= 0")
         _int_min("bc.freeze_steps", self.freeze_steps, 0)
         _pos("bc.actor_lr_scale", self.actor_lr_scale)
+        if not (isinstance(self.anchor, int | float) and math.isfinite(self.anchor)
+                and self.anchor >= 0):
+            raise ValueError(f"bc.anchor={self.anchor!r} is invalid: a finite number >= 0")
 
 
 @dataclass(frozen=True)

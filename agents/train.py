@@ -341,9 +341,9 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
     b = cfg.bc
     if cfg.algo in ("sac", "td3") and cfg.warmstart != "none":
         alpha = b.reg_alpha if demos is not None else 0.0
-        if alpha > 0 or b.freeze_steps > 0 or b.actor_lr_scale != 1.0:
+        if alpha > 0 or b.freeze_steps > 0 or b.actor_lr_scale != 1.0 or b.anchor > 0:
             cbs.append(ActorGuard(demos, alpha, b.freeze_steps, b.actor_lr_scale,
-                                  b.batch_size, cfg.seed, b.reg_norm))
+                                  b.batch_size, cfg.seed, b.reg_norm, b.anchor))
     try:
         model.learn(total_timesteps=remaining, callback=CallbackList(cbs),
                     reset_num_timesteps=plan.resume is None and model.num_timesteps == 0,

@@ -35,6 +35,7 @@ bc:
   reg_norm: q
   freeze_steps: 2000
   actor_lr_scale: 0.1
+  anchor: 0.0
 eval:
   episodes: 8
   seed: 100000

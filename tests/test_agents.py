@@ -470,3 +470,25 @@ def test_reg_norms_scale_the_q_term():
         ActorGuard(norm="abs")
     with pytest.raises(ValueError, match="bc.reg_norm='abs' is invalid"):
         from_mapping(TrainConfig, {"bc": {"reg_norm": "abs"}})
+
+
+def test_anchor_holds_the_actor_near_its_start():
+    from agents.algos import make_model
+    from agents.callbacks import ActorGuard
+
+    def drift(anchor: float) -> float:
+        env = BoxEnv(low=-1.0, high=1.0)
+        model = make_model("td3", env, 0, warm=True, overrides={
+            "policy_kwargs": {"net_arch": [32, 32]}, "learning_starts": 0, "batch_size": 32,
+            "learning_rate": 3e-3})
+        obs = torch.as_tensor(np.random.default_rng(0).uniform(-1, 1, (64, 37)), dtype=torch.float32)
+        with torch.no_grad():
+            before = model.actor(obs).clone()
+        model.learn(300, callback=ActorGuard(anchor=anchor, batch_size=32))
+        with torch.no_grad():
+            return float(torch.mean((model.actor(obs) - before) ** 2))
+
+    free, held = drift(0.0), drift(1000.0)
+    assert held < 0.2 * free, (held, free)
+    with pytest.raises(ValueError, match="bc.anchor=-1.0 is invalid"):
+        from_mapping(TrainConfig, {"bc": {"anchor": -1}})

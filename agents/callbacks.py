@@ -193,7 +193,7 @@ class ActorGuard(BaseCallback):
         actor = model.actor
         idx = torch.as_tensor(self.rng.integers(len(self.obs), size=self.batch_size))
         obs, target = self.obs[idx], self.target[idx]
-        pred = actor(obs, deterministic=True) if self.kind == "sac" else actor(obs)
+        pred = self._act(actor, obs)
         lam = self.alpha / REG_NORMS[self.norm](model.critic, obs, pred.detach())
         for p in actor.parameters():
             if p.grad is not None:

@@ -76,7 +76,7 @@ class BCConfig:
     reg_norm: str = "q"
     freeze_steps: int = 2000
     actor_lr_scale: float = 0.1
-    anchor: float = 0.0
+    anchor: float = 10.0
 
     def __post_init__(self) -> None:
         from agents.callbacks import REG_NORMS
@@ -152,7 +152,7 @@ class TrainConfig:
     checkpoint_every: int = 2000
     residual_scale: float = 0.3
     td3_noise: float = 0.02
-    cost_penalty: float = 1.0
+    cost_penalty: float = 5.0
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     expert: dict[str, Any] = field(default_factory=dict)
     demos: DemoConfig = field(default_factory=DemoConfig)

@@ -12,7 +12,7 @@ train_terrains:
 checkpoint_every: 2000
 residual_scale: 0.3
 td3_noise: 0.02
-cost_penalty: 1.0
+cost_penalty: 5.0
 algo_kwargs: {}
 expert: {}
 demos:
@@ -35,7 +35,7 @@ bc:
   reg_norm: q
   freeze_steps: 2000
   actor_lr_scale: 0.1
-  anchor: 0.0
+  anchor: 10.0
 eval:
   episodes: 8
   seed: 100000

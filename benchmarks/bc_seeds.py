@@ -3,7 +3,7 @@
 Each seed builds a fresh SB3 model (``--algo``, train.py's defaults), clones its actor on the
 demonstrations with train.py's BC settings (``agents.bc.clone``, ``TrainConfig().bc`` or
 ``--config``) and runs the deterministic policy (numpy inference) on the evaluation's seeded
-tasks: ``--episodes`` per terrain kind from ``--eval-seed`` (the same tasks as
+tasks: ``--episodes`` per evaluation terrain kind (``eval.terrains``) from ``--eval-seed`` (the same tasks as
 ``python -m agents.evaluate --episodes N``). A cloned policy is only as good as its worst
 seed: the table shows each seed's success, mean cost per episode and its per-rule split.
 
@@ -26,11 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-KINDS = ("flat", "slope", "random")
-
-
-def clone_and_evaluate(demos, algo: str, seed: int, bc_cfg, kinds, episodes: int,
-                       eval_seed: int, train_kinds) -> dict:
+def clone_and_evaluate(demos, algo: str, seed: int, cfg, episodes: int, eval_seed: int) -> dict:
     """One BC seed: clone a fresh model, run it on the seeded tasks; the row of the table."""
     import numpy as np
 
@@ -40,8 +36,9 @@ def clone_and_evaluate(demos, algo: str, seed: int, bc_cfg, kinds, episodes: int
     from agents.evaluate import PolicyAgent, run_episode
     from excav_gym.rules import RULES
 
-    env = EnvFactory(tuple(train_kinds))()
-    model = make_model(algo, env, seed, warm=True)
+    bc_cfg, kinds = cfg.bc, tuple(cfg.eval.terrains)
+    env = EnvFactory(tuple(cfg.train_terrains))()
+    model = make_model(algo, env, seed, warm=True, overrides=dict(cfg.algo_kwargs))
     t0 = time.perf_counter()
     res = clone(model, demos, epochs=bc_cfg.epochs, batch_size=bc_cfg.batch_size, lr=bc_cfg.lr,
                 seed=seed, ppo_log_std=bc_cfg.ppo_log_std, sac_log_std=bc_cfg.sac_log_std)
@@ -118,12 +115,11 @@ def main(argv=None) -> int:
     eval_seed = cfg.eval.seed if a.eval_seed is None else a.eval_seed
     result = {"algo": a.algo, "demos": str(a.demos), "demo_episodes": demos.n_episodes,
               "demo_transitions": len(demos), "demo_env_steps": demos.steps_used,
-              "episodes": a.episodes, "eval_seed": eval_seed, "kinds": list(KINDS),
+              "episodes": a.episodes, "eval_seed": eval_seed, "kinds": list(cfg.eval.terrains),
               "train_terrains": list(cfg.train_terrains), "bc": to_dict(cfg.bc),
               "rows": []}
     for seed in seeds:
-        row = clone_and_evaluate(demos, a.algo, seed, cfg.bc, KINDS, a.episodes, eval_seed,
-                                 cfg.train_terrains)
+        row = clone_and_evaluate(demos, a.algo, seed, cfg, a.episodes, eval_seed)
         result["rows"].append(row)
         print(f"seed {seed}: success {100 * row['success_rate']:.1f} %, cost {row['mean_cost']:.3f}"
               f" (rule 4 {row['cost_rule4']:.3f}, rule 7 {row['cost_rule7']:.3f})", flush=True)

@@ -1,0 +1,61 @@
+"""Behaviour fixed before the architecture change (issue 11): same plans, same episodes.
+
+The cases and the recorder live in ``tests/golden/record.py``; ``golden.json`` was recorded
+before the reorganisation. A difference here is a change of behaviour, not of layout.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+_SPEC = importlib.util.spec_from_file_location(
+    "golden_record", Path(__file__).with_name("golden") / "record.py"
+)
+golden = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(golden)
+DATA = json.loads(golden.GOLDEN.read_text())
+
+ATOL = 1e-7  # float reordering in a refactor may move the last bits, never a plan
+
+
+def _close(a, b, path: str) -> None:
+    if isinstance(a, dict):
+        assert set(a) == set(b), f"{path}: keys differ: {sorted(set(a) ^ set(b))}"
+        for k in a:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, list):
+        assert len(a) == len(b), f"{path}: length {len(a)} != {len(b)}"
+        if a and all(isinstance(x, int | float) for x in a):
+            np.testing.assert_allclose(a, b, rtol=1e-6, atol=ATOL, err_msg=path)
+        else:
+            for i, (x, y) in enumerate(zip(a, b, strict=True)):
+                _close(x, y, f"{path}[{i}]")
+    elif isinstance(a, bool) or isinstance(a, str) or a is None:
+        assert a == b, f"{path}: {a!r} != {b!r}"
+    else:
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=ATOL, err_msg=path)
+
+
+@pytest.mark.parametrize("i", range(len(DATA["plans"])))
+def test_plan_unchanged(i: int) -> None:
+    entry = DATA["plans"][i]
+    _close(entry["result"], golden.plan_case(entry["case"]), f"plan{i}")
+
+
+@pytest.mark.parametrize("i", range(len(DATA["episodes"])))
+def test_episode_unchanged(i: int) -> None:
+    entry = DATA["episodes"][i]
+    _close(entry["result"], golden.episode_case(entry["case"]), f"episode{i}")
+
+
+def test_golden_comparison_can_fail() -> None:
+    entry = DATA["episodes"][0]["result"]
+    bumped = json.loads(json.dumps(entry))
+    bumped["rewards"][3] += 1e-4
+    with pytest.raises(AssertionError):
+        _close(entry, bumped, "episode0")

@@ -1,4 +1,5 @@
-"""The SB3 algorithms: classes and CPU-light defaults, built from a :class:`TrainConfig`.
+"""The SB3 algorithms: the class registry (:func:`algo_kind`, :func:`algo_class`: the one
+place an algorithm is detected) and CPU-light defaults, built from a :class:`TrainConfig`.
 
 Defaults are chosen for a 2-core CPU and the digging task (episodes of ~100 steps,
 rewards up to ~15): small networks, one gradient step per env step, SAC's entropy
@@ -9,6 +10,7 @@ overrides any constructor argument (checked against the constructor's signature)
 
 from __future__ import annotations
 
+import functools
 import inspect
 from typing import Any
 
@@ -45,12 +47,29 @@ DEFAULTS: dict[str, dict[str, Any]] = {
 }
 
 
-def algo_class(name: str):
-    if name not in ALGOS:
-        raise ValueError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGOS)}")
+@functools.cache
+def registry() -> dict[type, str]:
+    """The one owner of algorithm detection: SB3 class -> kind (one of :data:`ALGOS`)."""
     from stable_baselines3 import PPO, SAC, TD3
 
-    return {"sac": SAC, "td3": TD3, "ppo": PPO}[name]
+    return {SAC: "sac", TD3: "td3", PPO: "ppo"}
+
+
+def algo_class(name: str) -> type:
+    """The SB3 class of the kind ``name`` ("sac", "td3" or "ppo")."""
+    if name not in ALGOS:
+        raise ValueError(f"unknown algorithm {name!r}; allowed: {', '.join(ALGOS)}")
+    return {kind: cls for cls, kind in registry().items()}[name]
+
+
+def algo_kind(model: Any) -> str:
+    """The kind ("sac", "td3" or "ppo") of an SB3 model (or subclass instance); a
+    ``ValueError`` naming the class otherwise."""
+    reg = registry()
+    for cls in type(model).__mro__:
+        if cls in reg:
+            return reg[cls]
+    raise ValueError(f"agents.algos supports SB3 SAC, TD3 and PPO models, not {type(model).__name__}")
 
 
 def check_kwargs(name: str, kwargs: dict) -> None:

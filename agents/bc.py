@@ -26,6 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from agents.algos import algo_kind
 from agents.demos import DemoSet
 
 
@@ -38,15 +39,6 @@ class BCResult:
     def to_dict(self) -> dict:
         return {"losses": self.losses, "value_losses": self.value_losses,
                 "action_mse": self.action_mse}
-
-
-def algo_kind(model) -> str:
-    """``"sac"``, ``"td3"`` or ``"ppo"`` from an SB3 model."""
-    name = type(model).__name__.lower()
-    for k in ("sac", "td3", "ppo"):
-        if name.startswith(k):
-            return k
-    raise ValueError(f"behaviour cloning supports SAC, TD3 and PPO models, not {type(model).__name__}")
 
 
 def returns_to_go(demos: DemoSet, gamma: float) -> np.ndarray:

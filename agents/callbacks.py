@@ -10,6 +10,7 @@ import numpy as np
 import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
+from agents.algos import algo_kind
 from agents.checkpoints import save_checkpoint, write_json
 
 
@@ -155,7 +156,7 @@ class ActorGuard(BaseCallback):
 
     def _on_training_start(self) -> None:
         model = self.model
-        self.kind = type(model).__name__.lower()[:3]
+        self.kind = algo_kind(model)
         if self.demos is not None and self.alpha > 0:
             pol = model.policy
             self.obs = torch.as_tensor(self.demos.obs, dtype=torch.float32)

@@ -86,7 +86,9 @@ def _numpy_backend(model):
 
 
 def _torch_backend(model):
-    kind = type(model).__name__.lower()[:3]
+    from agents.algos import algo_kind
+
+    kind = algo_kind(model)
     net = _deterministic_net(model)
     space = model.action_space
     low, high = space.low, space.high
@@ -107,7 +109,9 @@ BACKENDS = {"numpy": _numpy_backend, "torch": _torch_backend}
 
 
 def _deterministic_net(model):
-    kind = type(model).__name__.lower()[:3]
+    from agents.algos import algo_kind
+
+    kind = algo_kind(model)
     if kind == "sac":
         return lambda x: model.actor(x, deterministic=True)
     if kind == "td3":

@@ -106,19 +106,16 @@ class NumpyPolicy:
     @classmethod
     def from_model(cls, model, dtype=np.float32) -> NumpyPolicy:
         """Snapshot ``model`` (SB3 SAC, TD3 or PPO with an ``MlpPolicy``)."""
-        from stable_baselines3 import PPO, SAC, TD3
+        from agents.algos import algo_kind
 
-        if not isinstance(model, TD3 | SAC | PPO):
-            raise ValueError(
-                f"NumpyPolicy supports SB3 SAC, TD3 and PPO models, not {type(model).__name__}"
-            )
+        kind = algo_kind(model)
         space = model.action_space
         obs_dim = int(np.prod(model.observation_space.shape))
-        if isinstance(model, TD3):
+        if kind == "td3":
             _check_flatten(model.actor.features_extractor)
             layers = _layers([model.actor.mu], dtype)  # ends in Tanh
             return cls(layers, space.low, space.high, True, False, obs_dim)
-        if isinstance(model, SAC):
+        if kind == "sac":
             actor = model.actor
             if actor.use_sde:
                 raise ValueError("NumpyPolicy does not support SAC with gSDE (use_sde=True)")

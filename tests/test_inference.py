@@ -83,3 +83,18 @@ def test_numpy_policy_rejects_unknown_layers():
     model.actor.mu = nn.Sequential(nn.Linear(9, 8), nn.Dropout(0.1), nn.Linear(8, 3), nn.Tanh())
     with pytest.raises(ValueError, match="cannot evaluate a Dropout module"):
         NumpyPolicy.from_model(model)
+
+
+def test_algo_registry_is_the_one_detector():
+    from stable_baselines3 import SAC
+
+    from agents.algos import ALGOS, algo_class, algo_kind, registry
+
+    assert sorted(registry().values()) == sorted(ALGOS)
+    for name in ALGOS:
+        assert algo_kind(object.__new__(algo_class(name))) == name
+    sub = type("MyTunedSAC", (SAC,), {})  # subclasses keep their kind, whatever the name
+    assert algo_kind(object.__new__(sub)) == "sac"
+    saccade = type("Saccade", (), {})  # a name starting "sac" is not an algorithm
+    with pytest.raises(ValueError, match="SAC, TD3 and PPO models, not Saccade"):
+        algo_kind(saccade())

@@ -49,6 +49,7 @@ import numpy as np
 
 from agents.reference import PathFollower, lift_action, task_line, wrap_near
 from excav_gym.envs.observation import KBF_SCALE
+from excav_gym.plane import DigPlane
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
 
@@ -219,8 +220,7 @@ class PlannerExpert:
             self.phase, self._needs_plan = "lift", False
             return False
         pose = self.env.poser.pose(q, (0.0, 0.0, 0.0, 0.0))
-        lat = pose.lateral
-        d = (lat[1], -lat[0])  # the plane's horizontal direction (r growing)
+        d = DigPlane.radial_of(pose.normal)  # the plane's horizontal direction (r growing)
         band = self._band(self._target(obs))
         x0, y0 = pose.tip_world[0], pose.tip_world[1]
         best, best_margin = None, -math.inf

@@ -63,9 +63,15 @@ class PlanarArm:
 
     # ------------------------------------------------------------------ geometry
     @property
-    def lateral(self) -> float:
+    def offset(self) -> float:
         """Lateral offset (m) of the bucket tip's digging plane from the base axis."""
-        return float(self.j2[1] + self.a2[1] + self.a3[1] + self.tip.c[1])
+        return self.point_offset(self.tip)
+
+    def point_offset(self, point: ArmPoint) -> float:
+        """Lateral offset (m) of the plane in which ``point`` moves, from the base axis."""
+        off = self.j2[1] + point.c[1]
+        off += (self.a2[1] if point.link >= 2 else 0.0) + (self.a3[1] if point.link >= 3 else 0.0)
+        return float(off)
 
     @property
     def heading_offset(self) -> float:
@@ -149,20 +155,18 @@ class PlanarArm:
 
     def plane(self, swing: float) -> DigPlane:
         """The digging plane of the bucket tip at swing ``swing``."""
-        return DigPlane(swing=float(swing), lateral=self.lateral)
+        return DigPlane(swing=float(swing), offset=self.offset)
 
-    def to_world(self, q: np.ndarray, rz: np.ndarray, lateral: float) -> np.ndarray:
-        """World ``[..., 3]`` of in-plane points ``rz`` at offset ``lateral``, swing ``q[...,0]``."""
+    def to_world(self, q: np.ndarray, rz: np.ndarray, offset: float) -> np.ndarray:
+        """World ``[..., 3]`` of in-plane points ``rz`` on the plane of lateral ``offset`` (m)
+        at swing ``q[..., 0]`` (:meth:`DigPlane.xy_cs`, batched over the swings)."""
         q1 = np.asarray(q, dtype=float)[..., 0]
-        c, s = np.cos(q1), np.sin(q1)
-        r, z = rz[..., 0], rz[..., 1]
-        return np.stack([c * r - s * lateral, s * r + c * lateral, z], axis=-1)
+        x, y = DigPlane.xy_cs(np.cos(q1), np.sin(q1), rz[..., 0], offset)
+        return np.stack([x, y, rz[..., 1]], axis=-1)
 
     def point_world(self, q: np.ndarray, point: ArmPoint) -> np.ndarray:
         """World position ``[..., 3]`` of ``point``."""
-        lat = self.j2[1] + point.c[1]
-        lat += (self.a2[1] if point.link >= 2 else 0.0) + (self.a3[1] if point.link >= 3 else 0.0)
-        return self.to_world(q, self.point_rz(q, point), lat)
+        return self.to_world(q, self.point_rz(q, point), self.point_offset(point))
 
     def tip_world(self, q: np.ndarray) -> np.ndarray:
         return self.point_world(q, self.tip)
@@ -174,14 +178,14 @@ class PlanarArm:
         """World tip ``[..., 3]`` and Jacobian ``[..., 3, 4]`` w.r.t. the active joints."""
         q = np.asarray(q, dtype=float)
         rz, jrz = self.point_rz_jacobian(q, self.tip)
-        lat = self.lateral
-        p = self.to_world(q, rz, lat)
+        p = self.to_world(q, rz, self.offset)
         c, s = np.cos(q[..., 0]), np.sin(q[..., 0])
         jac = np.zeros(q.shape[:-1] + (3, 4))
         jac[..., 0, 0] = -p[..., 1]
         jac[..., 1, 0] = p[..., 0]
-        jac[..., 0, 1:] = c[..., None] * jrz[..., 0, 1:]
-        jac[..., 1, 1:] = s[..., None] * jrz[..., 0, 1:]
+        jac[..., 0, 1:], jac[..., 1, 1:] = DigPlane.vec_xy_cs(
+            c[..., None], s[..., None], jrz[..., 0, 1:]
+        )
         jac[..., 2, 1:] = jrz[..., 1, 1:]
         return p, jac
 

@@ -7,10 +7,10 @@ cell of area ``resolution**2`` centred on it, so the terrain volume is
 ``heights.sum() * cell_area`` (relative to ``z = 0``).
 
 The bucket is described at every step by its tip (centre of the cutting edge), its heel
-(centre of the rear edge of the bottom plate), the lateral unit vector (along the
-cutting edge = the digging-plane normal, pointing to the robot's left as
-:attr:`excav_gym.plane.DigPlane.normal`) and the tip velocity. In the digging plane
-``(r, z)`` (``e_r = lateral x z``) the heading is ``h = (tip - heel)/|tip - heel|`` and
+(centre of the rear edge of the bottom plate), the plane's unit ``normal`` (along the
+cutting edge, pointing to the robot's left as :attr:`excav_gym.plane.DigPlane.normal`)
+and the tip velocity. In the digging plane ``(r, z)`` (``e_r = normal x z``,
+:meth:`excav_gym.plane.DigPlane.radial_of`) the heading is ``h = (tip - heel)/|tip - heel|`` and
 the plate's interior normal ``n_int = (h_z, -h_r)`` (DESIGN section 1). The bucket's
 cross-section is the rectangle with corners heel, tip, ``tip + H n_int`` and
 ``heel + H n_int`` (``H`` = back-plate height): bottom plate heel-tip, back plate at the
@@ -56,6 +56,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from excav_gym.config import BucketGeometry
+from excav_gym.plane import DigPlane
 
 GRAVITY: float = 9.81
 """Gravitational acceleration (m/s^2)."""
@@ -649,22 +650,23 @@ class SoilModel:
         self._mark(0, self.heights.shape[0], 0, self.heights.shape[1])
 
     # ----------------------------------------------------------------- step
-    def step(self, tip: Any, heel: Any, lateral: Any, tip_velocity: Any, dt: float) -> SoilStep:
+    def step(self, tip: Any, heel: Any, normal: Any, tip_velocity: Any, dt: float) -> SoilStep:
         """Advance the soil by ``dt`` s with the bucket at ``tip`` and ``heel`` (m, world),
-        its cutting edge along the unit ``lateral`` (DigPlane.normal) and the tip moving at
-        ``tip_velocity`` (m/s, world). Returns what happened (:class:`SoilStep`).
+        its cutting edge along the digging plane's unit ``normal`` (world 3-vector,
+        DigPlane.normal) and the tip moving at ``tip_velocity`` (m/s, world). Returns what
+        happened (:class:`SoilStep`).
         """
         tx, ty, tz = _vec3("tip", tip)
         hx, hy, hz_ = _vec3("heel", heel)
-        lx, ly, _ = _vec3("lateral", lateral)
+        lx, ly, _ = _vec3("normal", normal)  # (lx, ly): across the cutting edge
         vx, vy, vz = _vec3("tip_velocity", tip_velocity)
         if not (_finite(dt) and dt > 0):
             raise ValueError(f"dt={dt!r} is invalid: it must be a finite number > 0 (s)")
         ln = math.hypot(lx, ly)
         if ln < 1e-9:
-            raise ValueError(f"lateral={lateral!r} is invalid: it must have a horizontal part")
+            raise ValueError(f"normal={normal!r} is invalid: it must have a horizontal part")
         lx, ly = lx / ln, ly / ln
-        erx, ery = ly, -lx  # e_r = lateral x z: the in-plane horizontal axis
+        erx, ery = DigPlane.radial_of((lx, ly))  # e_r: the in-plane horizontal axis
         dr, dz = (tx - hx) * erx + (ty - hy) * ery, tz - hz_
         plate = math.hypot(dr, dz)
         if plate < 1e-9:

@@ -38,7 +38,7 @@ def slice_offsets(width: float, n_slices: int) -> np.ndarray:
 
 def swept_volume(
     tips: np.ndarray,
-    lateral: np.ndarray,
+    normal: np.ndarray,
     terrain: Heightmap,
     width: float,
     n_slices: int = 5,
@@ -46,19 +46,19 @@ def swept_volume(
 ) -> SweptVolume:
     """Swept volume of a sampled tip path ``tips [m, 3]`` (world, m).
 
-    ``lateral`` is the unit horizontal direction ``[2]`` across the cutting edge (the
-    digging plane's normal). With ``gradient=True`` the exact derivative with respect to
-    every tip coordinate is returned (the clipping at the surface is treated as a kink:
-    the derivative of a clipped sample is 0).
+    ``normal`` is the digging plane's unit horizontal normal ``[2]`` (world x, y): the
+    direction across the cutting edge. With ``gradient=True`` the exact derivative with
+    respect to every tip coordinate is returned (the clipping at the surface is treated as
+    a kink: the derivative of a clipped sample is 0).
     """
     tips = np.asarray(tips, dtype=float)
     if tips.ndim != 2 or tips.shape[1] != 3 or tips.shape[0] < 2:
         raise ValueError(f"tips has shape {tips.shape}: [m >= 2, 3] world points are required")
     offs = slice_offsets(width, n_slices)
-    lat = np.asarray(lateral, dtype=float)
+    nrm = np.asarray(normal, dtype=float)
     dy = width / len(offs)
-    xs = tips[:, 0, None] + offs[None, :] * lat[0]  # [m, l]
-    ys = tips[:, 1, None] + offs[None, :] * lat[1]
+    xs = tips[:, 0, None] + offs[None, :] * nrm[0]  # [m, l]
+    ys = tips[:, 1, None] + offs[None, :] * nrm[1]
     depth = terrain.height(xs, ys) - tips[:, 2, None]
     below = depth > 0.0
     h = np.where(below, depth, 0.0)

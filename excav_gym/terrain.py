@@ -217,15 +217,15 @@ class Heightmap:
         n = np.stack([-zx, -zy, np.ones_like(zx)], axis=-1)
         return n / np.linalg.norm(n, axis=-1, keepdims=True)
 
-    def profile(self, plane: DigPlane, r: Any, offset: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    def profile(self, plane: DigPlane, r: Any, shift: Any = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """Terrain height ``z`` (m) and slope ``dz/dr`` along a digging plane.
 
         ``r`` are in-plane abscissae (m, any shape); the query line is shifted by
-        ``offset`` (m, broadcast with ``r``) along ``plane.normal``, on top of the
-        plane's own ``lateral`` offset (e.g. for slices across the bucket width).
+        ``shift`` (m, broadcast with ``r``) along ``plane.normal``, on top of the
+        plane's own ``offset`` (e.g. for slices across the bucket width).
         """
         x, y = plane.xy(r)
-        off = np.asarray(offset, dtype=float)
+        off = np.asarray(shift, dtype=float)
         nrm = plane.normal
         x, y = x + off * nrm[0], y + off * nrm[1]
         d = plane.direction

@@ -45,7 +45,7 @@ def make_setting(req: PlanRequest) -> Setting:
             f"objective={req.objective!r} is unknown; allowed: {', '.join(OBJECTIVES)}"
         )
     arm = load_arm(req.robot)
-    plane, r0 = DigPlane.through(req.start_x, req.start_y, arm.lateral)
+    plane, r0 = DigPlane.through(req.start_x, req.start_y, arm.offset)
     z0 = float(req.terrain.profile(plane, np.array([r0]))[0][0])
     reachable = False
     for head in np.radians(np.arange(-165.0, -110.0, 5.0)):

@@ -363,7 +363,7 @@ def test_swept_volume_accumulates_like_the_whole_path(scoop):
 
     env, _, infos = scoop
     rec = env.episode_record()
-    tips = np.stack([rec.tips[:, 0], np.full(len(rec.tips), env.arm.lateral), rec.tips[:, 1]], 1)
+    tips = np.stack([rec.tips[:, 0], np.full(len(rec.tips), env.arm.offset), rec.tips[:, 1]], 1)
     whole = swept_volume(tips, np.array([0.0, 1.0]), env.reference_terrain, 0.08, 5).volume
     # the record keeps in-plane tips; the swing drifts by ~1e-6 rad under velocity control
     assert infos[-1]["swept_volume"] == pytest.approx(whole, rel=1e-5)

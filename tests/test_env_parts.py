@@ -38,7 +38,7 @@ def test_poser_matches_planar_arm():
         np.testing.assert_allclose(p.tip_velocity_world, jac @ qd, atol=1e-12)
         _, jrz = ARM.point_rz_jacobian(q, ARM.tip)
         np.testing.assert_allclose(p.tip_velocity, jrz @ qd, atol=1e-12)
-        np.testing.assert_allclose(p.lateral[:2], ARM.plane(q[0]).normal, atol=1e-12)
+        np.testing.assert_allclose(p.normal[:2], ARM.plane(q[0]).normal, atol=1e-12)
 
 
 def test_surface_matches_heightmap():

@@ -241,12 +241,12 @@ def test_heading_and_tip_lie_in_the_digging_plane(kin: Kinematics, arm) -> None:
     q4 = _random_q4(20, 8)
     tip, heel = kin.tip_heel(q4)
     hw = kin.heading(q4)
-    assert arm.lateral == pytest.approx(0.13585 - 0.1197 + 0.093, abs=1e-9)
+    assert arm.offset == pytest.approx(0.13585 - 0.1197 + 0.093, abs=1e-9)
     for qi, ti, hi, he in zip(q4, tip, hw, heel, strict=True):
-        plane = DigPlane(swing=float(qi[0]), lateral=arm.lateral)
+        plane = DigPlane(swing=float(qi[0]), offset=arm.offset)
         assert float(hi[:2] @ plane.normal) == pytest.approx(0.0, abs=1e-9)
-        assert float(ti[:2] @ plane.normal) == pytest.approx(arm.lateral, abs=1e-9)
-        assert float(he[:2] @ plane.normal) == pytest.approx(arm.lateral, abs=1e-9)
+        assert float(ti[:2] @ plane.normal) == pytest.approx(arm.offset, abs=1e-9)
+        assert float(he[:2] @ plane.normal) == pytest.approx(arm.offset, abs=1e-9)
         np.testing.assert_allclose(plane.to_world(plane.to_plane(ti)), ti, atol=1e-9)
 
 

@@ -24,7 +24,7 @@ from excav_gym.soil import (
 from excav_gym.terrain import Heightmap, flat, slope, smooth_random
 
 BUCKET = BucketGeometry()
-LATERAL = np.array([0.0, 1.0, 0.0])  # DigPlane(swing=0).normal
+NORMAL = np.array([0.0, 1.0, 0.0])  # DigPlane(swing=0).normal
 SURFACE = 0.2
 
 
@@ -61,7 +61,7 @@ def scoop(model: SoilModel, r0: float = 0.7, radius: float = 0.06, speed: float 
         v = speed * unit(th)
         tip = tip + v * dt
         t, heel = pose(tip, th + 10.0)
-        steps.append(model.step(t, heel, LATERAL, v, dt))
+        steps.append(model.step(t, heel, NORMAL, v, dt))
         tips.append(t)
     return steps, np.array(tips)
 
@@ -103,12 +103,12 @@ def test_step_rejects_bad_inputs() -> None:
     m = SoilModel(small_flat(), BUCKET, SoilParams())
     tip = np.array([0.6, 0.0, 0.3])
     with pytest.raises(ValueError, match="heading"):
-        m.step(tip, tip, LATERAL, np.zeros(3), 0.01)
+        m.step(tip, tip, NORMAL, np.zeros(3), 0.01)
     with pytest.raises(ValueError, match="dt"):
-        m.step(tip, tip + [0.07, 0, 0], LATERAL, np.zeros(3), 0.0)
+        m.step(tip, tip + [0.07, 0, 0], NORMAL, np.zeros(3), 0.0)
     with pytest.raises(ValueError, match="tip_velocity"):
-        m.step(tip, tip + [0.07, 0, 0], LATERAL, [0.0, math.nan, 0.0], 0.01)
-    with pytest.raises(ValueError, match="lateral"):
+        m.step(tip, tip + [0.07, 0, 0], NORMAL, [0.0, math.nan, 0.0], 0.01)
+    with pytest.raises(ValueError, match="normal"):
         m.step(tip, tip + [0.07, 0, 0], [0.0, 0.0, 1.0], np.zeros(3), 0.01)
 
 
@@ -179,7 +179,7 @@ def test_random_walk_exercises_every_branch_and_conserves() -> None:
         heading += rng.normal(0.0, 4.0)
         tip = np.clip(tip + v / 60.0, [0.35, -0.1, SURFACE - 0.06], [0.95, 0.1, SURFACE + 0.05])
         t, heel = pose(tip, heading)
-        r = m.step(t, heel, LATERAL, v, 1.0 / 60.0)
+        r = m.step(t, heel, NORMAL, v, 1.0 / 60.0)
         seen |= {
             name
             for name, hit in (
@@ -201,7 +201,7 @@ def test_deposits_off_the_grid_land_on_the_nearest_cells() -> None:
     for k in range(60):
         tip = np.array([0.31 - 0.002 * k, 0.0, SURFACE - 0.02 - 0.001 * k])
         t, heel = pose(tip, -180.0)
-        m.step(t, heel, LATERAL, [-0.05, 0.0, -0.05], 0.04)
+        m.step(t, heel, NORMAL, [-0.05, 0.0, -0.05], 0.04)
     assert m.heights[0].max() > SURFACE  # the soil piled on the edge row
     assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
 
@@ -257,7 +257,7 @@ def test_pressing_with_the_underside_displaces_soil() -> None:
     for _ in range(240):
         tip = tip + v * dt
         t, heel = pose(tip, -180.0)
-        results.append(m.step(t, heel, LATERAL, v, dt))
+        results.append(m.step(t, heel, NORMAL, v, dt))
     assert all(r.pushing for r in results)
     assert all(r.held_volume == 0.0 for r in results)
     cut = sum(r.cut_volume for r in results)
@@ -277,12 +277,12 @@ def test_tilting_a_full_bucket_open_downward_spills_onto_the_terrain() -> None:
     curled = m.capacity(math.radians(135.0))
     m.reset(held_volume=curled)
     t, heel = pose(tip, 135.0)
-    first = m.step(t, heel, LATERAL, np.zeros(3), 0.01)
+    first = m.step(t, heel, NORMAL, np.zeros(3), 0.01)
     assert first.spilled_volume == 0.0 and first.held_volume == pytest.approx(curled)
     held, terrain = [first.held_volume], [m.terrain_volume()]
     for deg in np.linspace(135.0, -45.0, 37)[1:]:  # clockwise until the opening faces down
         t, heel = pose(tip, deg)
-        r = m.step(t, heel, LATERAL, np.zeros(3), 0.01)
+        r = m.step(t, heel, NORMAL, np.zeros(3), 0.01)
         held.append(r.held_volume)
         terrain.append(m.terrain_volume())
         assert r.held_volume <= r.capacity + 1e-18
@@ -313,7 +313,7 @@ def drag_force(depth: float, params: SoilParams) -> SoilStep:
     m = SoilModel(small_flat(), BUCKET, params)
     tip = np.array([0.7, 0.0, SURFACE - depth])
     t, heel = pose(tip, -170.0)
-    return m.step(t, heel, LATERAL, [-0.05, 0.0, 0.0], 1.0 / 240.0)
+    return m.step(t, heel, NORMAL, [-0.05, 0.0, 0.0], 1.0 / 240.0)
 
 
 def test_model_force_opposes_motion_grows_with_depth_and_vanishes_above() -> None:
@@ -327,7 +327,7 @@ def test_model_force_opposes_motion_grows_with_depth_and_vanishes_above() -> Non
     assert above.depth == 0.0 and np.all(above.force == 0.0)
     m = SoilModel(small_flat(), BUCKET, SoilParams())
     t, heel = pose(np.array([0.7, 0.0, SURFACE - 0.03]), -170.0)
-    still = m.step(t, heel, LATERAL, np.zeros(3), 0.01)
+    still = m.step(t, heel, NORMAL, np.zeros(3), 0.01)
     assert np.all(still.force == 0.0)
 
 
@@ -367,7 +367,7 @@ def test_step_is_fast_enough() -> None:
     poses = [pose(t, -170.0) for t in tips]
     start = time.process_time()
     for t, heel in poses:
-        m.step(t, heel, LATERAL, v, 1.0 / 240.0)
+        m.step(t, heel, NORMAL, v, 1.0 / 240.0)
     per_step = (time.process_time() - start) / len(poses)
     assert m.held_volume > 0.0
     assert per_step < 1e-3
@@ -503,8 +503,8 @@ def test_local_early_exit_in_the_air_changes_nothing() -> None:
         tip = np.clip(tip + v / 60.0, lo, [0.95, 0.1, SURFACE + 0.25])
         t, heel = pose(tip, heading)
         before = (calls["n"], calls["window_max"])
-        a = fast.step(t, heel, LATERAL, v, 1.0 / 60.0)
-        b = slow.step(t, heel, LATERAL, v, 1.0 / 60.0)
+        a = fast.step(t, heel, NORMAL, v, 1.0 / 60.0)
+        b = slow.step(t, heel, NORMAL, v, 1.0 / 60.0)
         local_skips += calls["window_max"] > before[1] and calls["n"] == before[0]
         for f in a.__dataclass_fields__:
             np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f"{f} step {k}")
@@ -516,7 +516,7 @@ def test_local_early_exit_in_the_air_changes_nothing() -> None:
     calls["n"] = 0
     t, heel = pose(np.array([0.4, 0.0, SURFACE + 0.01]), -170.0)
     assert t[2] < fast.heights.max()
-    fast.step(t, heel, LATERAL, [-0.05, 0.0, 0.0], 1.0 / 240.0)
+    fast.step(t, heel, NORMAL, [-0.05, 0.0, 0.0], 1.0 / 240.0)
     assert calls["n"] == 0
 
 

@@ -19,15 +19,15 @@ from excav_gym.swept_volume import fill_factor, slice_offsets, swept_volume
 from excav_gym.terrain import Heightmap, flat, slope, smooth_random
 
 W = 0.08  # default cutting-edge width (m)
-LAT0 = np.array([0.0, 1.0])  # lateral direction of the swing-0 plane (world +y)
+NORMAL0 = np.array([0.0, 1.0])  # unit normal of the swing-0 plane (world +y)
 
 
 def re_repr(value: object) -> str:
     return re.escape(repr(value))
 
 
-def _plane_path(rz: np.ndarray, swing: float = 0.0, lateral: float = 0.0) -> np.ndarray:
-    return DigPlane(swing=swing, lateral=lateral).to_world(np.asarray(rz, dtype=float))
+def _plane_path(rz: np.ndarray, swing: float = 0.0, offset: float = 0.0) -> np.ndarray:
+    return DigPlane(swing=swing, offset=offset).to_world(np.asarray(rz, dtype=float))
 
 
 def _affine_map(c0: float, cx: float, cy: float) -> Heightmap:
@@ -48,7 +48,7 @@ def _half_ellipse(n_seg: int, a: float, b: float, depth0: float = 0.0) -> np.nda
 def test_rectangle_volume_is_exact() -> None:
     tips = np.array([[0.7, 0.0, 0.0], [0.7, 0.0, -0.05], [0.6, 0.0, -0.05], [0.6, 0.0, 0.0]])
     for n_slices in (1, 3, 5):
-        v = swept_volume(tips, LAT0, flat(0.0), W, n_slices).volume
+        v = swept_volume(tips, NORMAL0, flat(0.0), W, n_slices).volume
         assert v == pytest.approx(0.05 * 0.1 * W, rel=1e-12, abs=0.0)
 
 
@@ -56,7 +56,7 @@ def test_rectangle_with_dense_horizontal_samples() -> None:
     xs = np.linspace(0.7, 0.6, 37)
     bottom = np.stack([xs, np.zeros_like(xs), np.full_like(xs, -0.05)], axis=-1)
     tips = np.vstack([[0.7, 0.0, 0.0], bottom, [0.6, 0.0, 0.0]])
-    v = swept_volume(tips, LAT0, flat(0.0), W, 5).volume
+    v = swept_volume(tips, NORMAL0, flat(0.0), W, 5).volume
     assert v == pytest.approx(0.05 * 0.1 * W, rel=1e-12)
 
 
@@ -66,7 +66,7 @@ def test_half_ellipse_equals_inscribed_polygon_and_converges_quadratically() -> 
     errors = []
     for n in (16, 32, 64, 128):
         tips = _plane_path(_half_ellipse(n, a, b))
-        v = swept_volume(tips, LAT0, flat(0.0), W, 5).volume
+        v = swept_volume(tips, NORMAL0, flat(0.0), W, 5).volume
         # Trapezoids between the chords and z = 0 tile the inscribed polygon: n triangles
         # from the centre with apex angle pi / n each.
         polygon = n / 2 * a * b * math.sin(math.pi / n) * W
@@ -92,7 +92,7 @@ def test_horizontal_path_under_a_slope(deg: float) -> None:
     h1, h2 = z0 + tan * (x1 - 0.6), z0 + tan * (x2 - 0.6)
     tips = np.vstack([[x1, 0.0, h1], tips, [x2, 0.0, h2]])
     area = (x1 - x2) * (z0 + tan * ((x1 + x2) / 2 - 0.6) - zp)
-    v = swept_volume(tips, LAT0, slope(z0, deg), W, 4).volume
+    v = swept_volume(tips, NORMAL0, slope(z0, deg), W, 4).volume
     assert v == pytest.approx(area * W, rel=1e-10)
 
 
@@ -104,7 +104,7 @@ def test_horizontal_path_crossing_a_slope_is_a_triangle() -> None:
     xs = np.concatenate([np.linspace(0.8, xc, 21), np.linspace(xc, 0.4, 11)[1:]])
     tips = np.stack([xs, np.zeros_like(xs), np.full_like(xs, zp)], axis=-1)
     triangle = 0.5 * (0.8 - xc) * (tan * (0.8 - 0.6) - zp)
-    v = swept_volume(tips, LAT0, slope(0.0, 20.0), W, 3).volume
+    v = swept_volume(tips, NORMAL0, slope(0.0, 20.0), W, 3).volume
     assert v == pytest.approx(triangle * W, rel=1e-9)
 
 
@@ -121,7 +121,7 @@ def test_heights_linear_across_the_width_are_exact(n_slices: int) -> None:
     mean_h = c0 + cx * ((x1 + x2) / 2 - 0.6) + cy * y0
     mean_z = (-0.06 - 0.08) / 2
     expected = W * (x1 - x2) * (mean_h - mean_z)
-    v = swept_volume(tips, LAT0, hm, W, n_slices).volume
+    v = swept_volume(tips, NORMAL0, hm, W, n_slices).volume
     assert v == pytest.approx(expected, rel=1e-10)
 
 
@@ -132,7 +132,7 @@ def test_clipping_across_the_width_uses_the_slice_midpoints(n_slices: int) -> No
     cy, length = 0.5, 0.2
     xs = np.linspace(0.7, 0.5, 11)
     tips = np.stack([xs, np.zeros_like(xs), np.zeros_like(xs)], axis=-1)
-    v = swept_volume(tips, LAT0, _affine_map(0.0, 0.0, cy), W, n_slices).volume
+    v = swept_volume(tips, NORMAL0, _affine_map(0.0, 0.0, cy), W, n_slices).volume
     n = n_slices
     if n % 2 == 0:
         expected = length * cy * W**2 / 8
@@ -149,18 +149,18 @@ def test_slice_offsets_are_strip_midpoints() -> None:
 def test_path_above_the_surface_sweeps_nothing() -> None:
     rz = _half_ellipse(40, 0.1, 0.05, depth0=0.06)  # lowest point 0.01 m above z = 0
     tips = _plane_path(rz)
-    assert swept_volume(tips, LAT0, flat(0.0), W, 5).volume == 0.0
-    res = swept_volume(tips, LAT0, flat(0.0), W, 5, gradient=True)
+    assert swept_volume(tips, NORMAL0, flat(0.0), W, 5).volume == 0.0
+    res = swept_volume(tips, NORMAL0, flat(0.0), W, 5, gradient=True)
     assert res.volume == 0.0
     np.testing.assert_array_equal(res.grad, np.zeros_like(tips))
 
 
-@pytest.mark.parametrize("swing, lateral", [(0.5, 0.1), (-0.7, 0.10915), (1.2, -0.05)])
-def test_swing_does_not_change_the_volume_on_flat_terrain(swing: float, lateral: float) -> None:
+@pytest.mark.parametrize("swing, offset", [(0.5, 0.1), (-0.7, 0.10915), (1.2, -0.05)])
+def test_swing_does_not_change_the_volume_on_flat_terrain(swing: float, offset: float) -> None:
     rz = _half_ellipse(50, 0.1, 0.05, depth0=-0.02)
     hm = flat(-0.02, x_range=(-1.2, 1.2), y_range=(-1.2, 1.2), resolution=0.02)
-    ref = swept_volume(_plane_path(rz), LAT0, hm, W, 5).volume
-    plane = DigPlane(swing=swing, lateral=lateral)
+    ref = swept_volume(_plane_path(rz), NORMAL0, hm, W, 5).volume
+    plane = DigPlane(swing=swing, offset=offset)
     v = swept_volume(plane.to_world(rz), plane.normal, hm, W, 5).volume
     assert ref > 0
     assert v == pytest.approx(ref, rel=1e-12)
@@ -175,8 +175,8 @@ def _fd_gradient(tips: np.ndarray, terrain: Heightmap, eps: float = 1e-7) -> np.
             up[i, k] += eps
             dn[i, k] -= eps
             g[i, k] = (
-                swept_volume(up, LAT0, terrain, W, 5).volume
-                - swept_volume(dn, LAT0, terrain, W, 5).volume
+                swept_volume(up, NORMAL0, terrain, W, 5).volume
+                - swept_volume(dn, NORMAL0, terrain, W, 5).volume
             ) / (2 * eps)
     return g
 
@@ -190,9 +190,9 @@ def test_gradient_matches_finite_differences_fully_below() -> None:
     hm = smooth_random(7)  # surface within [-0.08, -0.02]
     rng = np.random.default_rng(1)
     rz = _half_ellipse(30, 0.1, 0.04, depth0=-0.1)
-    tips = _plane_path(rz, lateral=0.03) + rng.normal(scale=2e-3, size=(31, 3))
+    tips = _plane_path(rz, offset=0.03) + rng.normal(scale=2e-3, size=(31, 3))
     assert _depths(tips, hm).min() > 0.01
-    res = swept_volume(tips, LAT0, hm, W, 5, gradient=True)
+    res = swept_volume(tips, NORMAL0, hm, W, 5, gradient=True)
     assert res.grad.shape == tips.shape
     fd = _fd_gradient(tips, hm)
     scale = np.abs(fd).max()
@@ -205,11 +205,11 @@ def test_gradient_matches_finite_differences_partly_above() -> None:
     hm = smooth_random(21)
     rz = _half_ellipse(24, 0.12, 0.06, depth0=-0.04)
     # off the grid lines (x = 0.6, y = 0), where the bilinear surface has kinks
-    tips = _plane_path(rz, lateral=0.0033) + np.array([0.0017, 0.0, 0.0])
+    tips = _plane_path(rz, offset=0.0033) + np.array([0.0017, 0.0, 0.0])
     d = _depths(tips, hm)
     assert (d > 0).any() and (d < 0).any()
     assert np.abs(d).min() > 1e-3
-    res = swept_volume(tips, LAT0, hm, W, 5, gradient=True)
+    res = swept_volume(tips, NORMAL0, hm, W, 5, gradient=True)
     fd = _fd_gradient(tips, hm)
     scale = np.abs(fd).max()
     np.testing.assert_allclose(res.grad, fd, rtol=1e-6, atol=1e-7 * scale)
@@ -221,7 +221,7 @@ def test_gradient_matches_finite_differences_partly_above() -> None:
 def test_fill_factor_is_volume_over_bucket_volume() -> None:
     assert BucketGeometry().volume == 4.0e-4
     tips = np.array([[0.7, 0.0, 0.0], [0.7, 0.0, -0.05], [0.6, 0.0, -0.05], [0.6, 0.0, 0.0]])
-    v = swept_volume(tips, LAT0, flat(0.0), W, 5).volume
+    v = swept_volume(tips, NORMAL0, flat(0.0), W, 5).volume
     assert fill_factor(v, 4.0e-4) == pytest.approx(v / 4.0e-4, rel=1e-15)
     assert fill_factor(v, 4.0e-4) == pytest.approx(1.0, rel=1e-12)  # 0.05 * 0.1 * 0.08 = 4e-4
     assert fill_factor(2e-4, BucketGeometry().volume) == pytest.approx(0.5)
@@ -237,17 +237,17 @@ def test_fill_factor_rejects_non_positive_bucket_volume(bad: float) -> None:
 def test_bad_width_raises(width: float) -> None:
     tips = _plane_path(_half_ellipse(10, 0.1, 0.05))
     with pytest.raises(ValueError, match=r"width=" + re_repr(width)):
-        swept_volume(tips, LAT0, flat(0.0), width, 5)
+        swept_volume(tips, NORMAL0, flat(0.0), width, 5)
 
 
 @pytest.mark.parametrize("n_slices", [0, -3])
 def test_bad_n_slices_raises(n_slices: int) -> None:
     tips = _plane_path(_half_ellipse(10, 0.1, 0.05))
     with pytest.raises(ValueError, match=rf"n_slices={n_slices}"):
-        swept_volume(tips, LAT0, flat(0.0), W, n_slices)
+        swept_volume(tips, NORMAL0, flat(0.0), W, n_slices)
 
 
 @pytest.mark.parametrize("shape", [(5, 2), (1, 3), (5,), (2, 3, 1), (0, 3)])
 def test_bad_tips_shape_raises(shape: tuple[int, ...]) -> None:
     with pytest.raises(ValueError, match=r"tips has shape " + re_repr(shape)):
-        swept_volume(np.zeros(shape), LAT0, flat(0.0), W, 5)
+        swept_volume(np.zeros(shape), NORMAL0, flat(0.0), W, 5)

@@ -222,7 +222,7 @@ def test_profile_swing_thirty_on_a_slope() -> None:
 
 def test_profile_with_lateral_offset_and_broadcasting() -> None:
     hm = smooth_random(3)
-    plane = DigPlane(swing=0.4, lateral=0.05)
+    plane = DigPlane(swing=0.4, offset=0.05)
     r = np.linspace(0.3, 0.8, 6)[:, None]
     offsets = np.array([-0.04, 0.0, 0.04])[None, :]
     z, dz = hm.profile(plane, r, offsets)

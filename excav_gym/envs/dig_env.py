@@ -42,8 +42,9 @@ from excav_gym.envs.rewards import reward_terms, zero_terms
 from excav_gym.envs.surface import HeightQuery, Surface
 from excav_gym.envs.task import DigTask, Grid, joint_at_limit, success
 from excav_gym.kinematics import load_arm
+from excav_gym.plane import DigPlane
 from excav_gym.soil import SoilModel, SoilParams
-from excav_gym.swept_volume import swept_volume
+from excav_gym.swept_volume import fill_factor, swept_volume
 
 COST_KEYS: tuple[str, ...] = tuple(f"cost_{n}" for n in RULE_NAMES)
 
@@ -186,7 +187,7 @@ class UR5DigEnv(gym.Env):
     # ----------------------------------------------------------------- helpers
     def _sample(self, pose: Pose) -> Sample:
         x, y, _ = pose.tip_world
-        z, slope = self._ref.height_slope(x, y, pose.lateral[1], -pose.lateral[0])
+        z, slope = self._ref.height_slope(x, y, *DigPlane.radial_of(pose.normal))
         return Sample(pose.tip, pose.tip_velocity, pose.heading, z, slope)
 
     def _heel_depth(self, pose: Pose) -> float:
@@ -197,7 +198,7 @@ class UR5DigEnv(gym.Env):
         # points r_tip + offsets on the tip's plane line: start at the tip, step along e_r
         x, y, _ = pose.tip_world
         return self._surface.along(
-            x, y, pose.lateral[1], -pose.lateral[0], self.obs_builder.profile_offsets
+            x, y, *DigPlane.radial_of(pose.normal), self.obs_builder.profile_offsets
         )
 
     def _clearance(self, pose: Pose) -> float:
@@ -310,7 +311,7 @@ class UR5DigEnv(gym.Env):
         self._done_reason = ""
         self._record.clear()
         self._record.append(pose.tip, pose.heading, 0.0, 0.0, 0.0)
-        self._record_start = (pose.swing, self.arm.lateral)
+        self._record_start = (pose.swing, self.arm.offset)
         info = self._info(
             costs=(0.0,) * 8,
             rewards=zero_terms(),
@@ -333,7 +334,7 @@ class UR5DigEnv(gym.Env):
         q, qd = q6[:4], qd6[:4]
         pose = self.poser.pose(q, qd)
         st = self.soil.step(
-            pose.tip_world, pose.heel_world, pose.lateral, pose.tip_velocity_world, cfg.dt
+            pose.tip_world, pose.heel_world, pose.normal, pose.tip_velocity_world, cfg.dt
         )
         sim.apply_bucket_force(st.force, pose.tip_world)
         sim.set_bucket_payload(st.held_mass)
@@ -348,9 +349,9 @@ class UR5DigEnv(gym.Env):
         if max(s0.depth, s1.depth) > -_SWEPT_MARGIN:
             tips = np.array([p0.tip_world, pose.tip_world])
             self._swept += swept_volume(
-                tips, pose.lateral[:2], self._ref_query, cfg.robot.bucket.width, cfg.swept_slices
+                tips, pose.normal[:2], self._ref_query, cfg.robot.bucket.width, cfg.swept_slices
             ).volume
-        kbf0, self._kbf = self._kbf, self._swept / self._volume
+        kbf0, self._kbf = self._kbf, fill_factor(self._swept, self._volume)
         self._steps += 1
 
         in1 = self.costs.in_soil(s1)
@@ -406,7 +407,7 @@ class UR5DigEnv(gym.Env):
     def _crossing_surface(self, p0: Pose, p1: Pose):
         ref = self._ref
         (x0, y0, _), (x1, y1, _) = p0.tip_world, p1.tip_world
-        dx, dy = p1.lateral[1], -p1.lateral[0]
+        dx, dy = DigPlane.radial_of(p1.normal)
 
         def at(lam: float) -> tuple[float, float]:
             return ref.height_slope(x0 + lam * (x1 - x0), y0 + lam * (y1 - y0), dx, dy)
@@ -487,8 +488,7 @@ class UR5DigEnv(gym.Env):
             raise RuntimeError("call reset() before episode_record()")
         swing, lat = self._record_start
         r = np.linspace(0.2, 1.05, 341)
-        c, s = math.cos(swing), math.sin(swing)
-        x, y = c * r - s * lat, s * r + c * lat
+        x, y = DigPlane.xy_cs(math.cos(swing), math.sin(swing), r, lat)
         arr = self._record.arrays()
         return EpisodeRecord(
             swing=swing,

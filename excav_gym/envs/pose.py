@@ -3,7 +3,8 @@
 :class:`Poser` evaluates the closed-form chain of :class:`~excav_gym.planar_arm.PlanarArm`
 (same constants, same formulas: ``P = J2 + Ry(q2)[a2 + Ry(q3)[a3 + Ry(q4) c]]`` in the
 pan frame, rotated by the swing) for a single joint vector with ``math`` instead of
-batched numpy: a few microseconds instead of a few hundred. The tests check it against
+batched numpy: a few microseconds instead of a few hundred. The plane -> world transforms
+are :class:`~excav_gym.plane.DigPlane`'s plain-float forms. The tests check it against
 ``PlanarArm`` to rounding. World frame (DESIGN section 1), metres, radians.
 """
 
@@ -12,7 +13,8 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from excav_gym.planar_arm import ArmPoint, PlanarArm
+from excav_gym.planar_arm import PlanarArm
+from excav_gym.plane import DigPlane
 
 
 def _rot(vx: float, vz: float, c: float, s: float) -> tuple[float, float]:
@@ -26,7 +28,7 @@ class Pose(NamedTuple):
     In-plane ``(r, z)``: ``tip``, ``heel``, ``tip_velocity`` (m/s, the in-plane part),
     ``heading`` (unit ``(h_r, h_z)``) and ``heading_angle`` (rad, unwrapped). World:
     ``tip_world``, ``heel_world``, ``tip_velocity_world`` (includes the swing),
-    ``points_world`` (the clearance points, with ``radii``). ``lateral`` is the digging
+    ``points_world`` (the clearance points, with ``radii``). ``normal`` is the digging
     plane's unit normal ``(nx, ny, 0)`` (DigPlane.normal), ``swing`` its angle.
     """
 
@@ -39,7 +41,7 @@ class Pose(NamedTuple):
     heel_world: tuple[float, float, float]
     tip_velocity_world: tuple[float, float, float]
     points_world: tuple[tuple[float, float, float], ...]
-    lateral: tuple[float, float, float]
+    normal: tuple[float, float, float]
     swing: float
 
 
@@ -54,16 +56,11 @@ class Poser:
         self._tip = (arm.tip.c[0], arm.tip.c[2])
         self._heel = (arm.heel.c[0], arm.heel.c[2])
         self._offset = arm.heading_offset
-        self._tip_lat = arm.lateral
-        self._heel_lat = self._lat(arm.heel)
-        self._points = tuple((p.link, p.c[0], p.c[2], self._lat(p)) for p in arm.points)
+        self._tip_off = arm.offset
+        self._heel_off = arm.point_offset(arm.heel)
+        self._points = tuple((p.link, p.c[0], p.c[2], arm.point_offset(p)) for p in arm.points)
         self.radii = tuple(p.radius for p in arm.points)
         self.names = tuple(p.name for p in arm.points)
-
-    def _lat(self, p: ArmPoint) -> float:
-        a = self.arm
-        lat = a.j2[1] + p.c[1]
-        return lat + (a.a2[1] if p.link >= 2 else 0.0) + (a.a3[1] if p.link >= 3 else 0.0)
 
     def pose(self, q: tuple[float, ...], qd: tuple[float, ...]) -> Pose:
         """The pose for active joints ``q`` (4, rad) and velocities ``qd`` (4, rad/s)."""
@@ -88,30 +85,31 @@ class Poser:
         vz = -(tr - j2x) * w2 - (tr - j3x) * w3 - (tr - j4x) * w4
         ang = self._offset - t234
         c1, s1 = math.cos(q1), math.sin(q1)
-        lat = self._tip_lat
-        tip_w = (c1 * tr - s1 * lat, s1 * tr + c1 * lat, tz)
-        heel_w = (c1 * hr - s1 * self._heel_lat, s1 * hr + c1 * self._heel_lat, hz)
-        v_w = (c1 * vr - w1 * tip_w[1], s1 * vr + w1 * tip_w[0], vz)
+        xy = DigPlane.xy_cs
+        tx, ty = xy(c1, s1, tr, self._tip_off)
+        heel_w = (*xy(c1, s1, hr, self._heel_off), hz)
+        # the in-plane velocity in the world plus the swing's: w1 z x tip
+        vx, vy = DigPlane.vec_xy_cs(c1, s1, vr)
+        v_w = (vx - w1 * ty, vy + w1 * tx, vz)
         pts = []
-        for link, cx, cz, plat in self._points:
+        for link, cx, cz, off in self._points:
             if link == 1:
                 ox, oz, (px, pz) = j2x, j2z, _rot(cx, cz, c2, s2)
             elif link == 2:
                 ox, oz, (px, pz) = j3x, j3z, _rot(cx, cz, c23, s23)
             else:
                 ox, oz, (px, pz) = j4x, j4z, _rot(cx, cz, c234, s234)
-            r = ox + px
-            pts.append((c1 * r - s1 * plat, s1 * r + c1 * plat, oz + pz))
+            pts.append((*xy(c1, s1, ox + px, off), oz + pz))
         return Pose(
             tip=(tr, tz),
             heel=(hr, hz),
             heading=(math.cos(ang), math.sin(ang)),
             heading_angle=ang,
             tip_velocity=(vr, vz),
-            tip_world=tip_w,
+            tip_world=(tx, ty, tz),
             heel_world=heel_w,
             tip_velocity_world=v_w,
             points_world=tuple(pts),
-            lateral=(-s1, c1, 0.0),
+            normal=(*DigPlane.normal_cs(c1, s1), 0.0),
             swing=q1,
         )

@@ -25,6 +25,7 @@ from excav_gym.envs.config import TERRAIN_KINDS, TaskConfig
 from excav_gym.envs.pose import Poser
 from excav_gym.envs.surface import Surface
 from excav_gym.planar_arm import PlanarArm
+from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 from excav_gym.soil import SoilParams
 from excav_gym.terrain import Heightmap, flat, parse_spec, slope, smooth_random
@@ -175,12 +176,11 @@ class DigTask:
         else:
             lo = float(rng.uniform(*c.target_lo))
             target = (lo, lo + c.target_width)
-        lateral = self.arm.lateral
+        offset = self.arm.offset
         for _ in range(tries):
             r = self.start_x if self.start_x is not None else float(rng.uniform(*c.start_x))
             swing = float(rng.uniform(*c.swing))
-            x = math.cos(swing) * r - math.sin(swing) * lateral
-            y = math.sin(swing) * r + math.cos(swing) * lateral
+            x, y = DigPlane.xy_cs(math.cos(swing), math.sin(swing), r, offset)
             z = float(hm.height(x, y)) + float(rng.uniform(*c.start_clearance))
             heading = math.radians(float(rng.uniform(*c.start_heading_deg)))
             try:

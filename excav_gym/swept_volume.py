@@ -12,10 +12,11 @@ horizontal distance between consecutive samples:
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
-from excav_gym.terrain import Heightmap
+from excav_gym.terrain_query import TerrainGradientQuery, TerrainQuery
 
 
 @dataclass(frozen=True)
@@ -39,7 +40,7 @@ def slice_offsets(width: float, n_slices: int) -> np.ndarray:
 def swept_volume(
     tips: np.ndarray,
     normal: np.ndarray,
-    terrain: Heightmap,
+    terrain: TerrainQuery,
     width: float,
     n_slices: int = 5,
     gradient: bool = False,
@@ -47,9 +48,11 @@ def swept_volume(
     """Swept volume of a sampled tip path ``tips [m, 3]`` (world, m).
 
     ``normal`` is the digging plane's unit horizontal normal ``[2]`` (world x, y): the
-    direction across the cutting edge. With ``gradient=True`` the exact derivative with
-    respect to every tip coordinate is returned (the clipping at the surface is treated as
-    a kink: the derivative of a clipped sample is 0).
+    direction across the cutting edge. ``terrain`` answers ``height`` on arrays (and
+    ``gradient`` when ``gradient=True``: a :class:`TerrainGradientQuery`). With
+    ``gradient=True`` the exact derivative with respect to every tip coordinate is returned
+    (the clipping at the surface is treated as a kink: the derivative of a clipped sample
+    is 0).
     """
     tips = np.asarray(tips, dtype=float)
     if tips.ndim != 2 or tips.shape[1] != 3 or tips.shape[0] < 2:
@@ -73,7 +76,7 @@ def swept_volume(
     wdx = np.zeros(len(tips))
     wdx[:-1] += 0.5 * dx
     wdx[1:] += 0.5 * dx
-    gx, gy = terrain.gradient(xs, ys)
+    gx, gy = cast(TerrainGradientQuery, terrain).gradient(xs, ys)
     coef = np.where(below, dy * wdx[:, None], 0.0)  # [m, l]
     grad[:, 0] += np.sum(coef * gx, axis=1)
     grad[:, 1] += np.sum(coef * gy, axis=1)

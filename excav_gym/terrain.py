@@ -80,6 +80,7 @@ class Heightmap:
     ``heights[i, j]`` (m, world ``z``) is at world ``(x0 + i * resolution,
     y0 + j * resolution)``, ``origin = (x0, y0)`` (m). The stored array is a read-only
     float64 copy. Equality compares grids and heights exactly; instances are unhashable.
+    The reference :class:`~excav_gym.terrain_query.TerrainGradientQuery`.
     """
 
     heights: np.ndarray

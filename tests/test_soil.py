@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from excav_gym import soil as soil_mod
 from excav_gym.config import BucketGeometry
 from excav_gym.soil import (
     SoilModel,
@@ -21,6 +19,8 @@ from excav_gym.soil import (
     fee_force,
     mckyes_factors,
 )
+from excav_gym.soil import capacity as capacity_mod
+from excav_gym.soil import fee as fee_mod
 from excav_gym.terrain import Heightmap, flat, slope, smooth_random
 
 BUCKET = BucketGeometry()
@@ -359,18 +359,24 @@ def test_reset_restores_terrain_and_settle_conserves() -> None:
     np.testing.assert_array_equal(m.heights, base.heights)
 
 
-def test_step_is_fast_enough() -> None:
-    """Lenient guard (the target is ~50 us per digging step on a 100 x 80 grid)."""
+def test_long_pass_on_the_full_grid_collects_and_conserves() -> None:
+    """400 physics-rate steps of a drag on the env-sized grid (timing: benchmarks/)."""
     m = SoilModel(flat(SURFACE), BUCKET, SoilParams())  # 101 x 81 nodes
+    v0 = m.total_volume()
     v = np.array([-0.05, 0.0, 0.0])
     tips = [np.array([0.9, 0.0, SURFACE - 0.03]) + v * k / 240.0 for k in range(400)]
-    poses = [pose(t, -170.0) for t in tips]
-    start = time.process_time()
-    for t, heel in poses:
-        m.step(t, heel, NORMAL, v, 1.0 / 240.0)
-    per_step = (time.process_time() - start) / len(poses)
+    cut = 0.0
+    for t in tips:
+        t, heel = pose(t, -170.0)
+        cut += m.step(t, heel, NORMAL, v, 1.0 / 240.0).cut_volume
     assert m.held_volume > 0.0
-    assert per_step < 1e-3
+    assert cut >= m.held_volume
+    assert abs(m.total_volume() - v0) <= 1e-9 * volume_scale(m)
+    # the trench lies along the path: below the surface at the path's middle only
+    assert m.heights[m.heights < SURFACE - 1e-9].size > 0
+    i = int(round((0.86 - m.origin[0]) / m.resolution))  # the path: x 0.9 -> 0.817 m
+    j = int(round((0.0 - m.origin[1]) / m.resolution))
+    assert m.heights[i, j] < SURFACE
 
 
 # --------------------------------------------------------------------- fast tables
@@ -430,9 +436,9 @@ def test_fee_table_equals_the_full_failure_angle_minimisation_bit_for_bit() -> N
         rows = np.flatnonzero(np.isfinite(want).all(axis=1))
         if rows.size == 0:
             with pytest.raises(ValueError, match="no valid McKyes wedge"):
-                soil_mod._fee_table.__wrapped__(p)
+                fee_mod.fee_table.__wrapped__(p)
             continue
-        fee = soil_mod._fee_table.__wrapped__(p)
+        fee = fee_mod.fee_table.__wrapped__(p)
         np.testing.assert_array_equal(fee.per, want, err_msg=repr(p))
         assert (fee.k_lo, fee.k_hi) == (rows[0], rows[-1])
         assert fee.row(rows[-1]) == want[rows[-1]].tolist()
@@ -463,7 +469,7 @@ def test_capacity_table_equals_direct_sampling(geometry: BucketGeometry) -> None
     plate, back = geometry.plate_length, geometry.back_height
     angles = np.linspace(-math.pi, math.pi, 361)
     for deg in (5.0, 30.0, 31.7, 35.0, 38.3, 40.0, 60.0, 85.0):
-        got = soil_mod._capacity_table_cached.__wrapped__(plate, back, deg)
+        got = capacity_mod._capacity_table_cached.__wrapped__(plate, back, deg)
         want = reference_capacity_fraction(plate, back, math.radians(deg), angles, 32)
         assert got == want.tolist()
     some = np.radians([-180.0, -97.0, -45.0, 0.0, 33.0, 90.0, 135.0, 179.0])
@@ -520,13 +526,24 @@ def test_local_early_exit_in_the_air_changes_nothing() -> None:
     assert calls["n"] == 0
 
 
-def test_reset_with_fresh_soil_params_is_fast() -> None:
-    """Lenient guard: randomised soils used to cost ~4 ms (FEE table) per reset."""
+def test_reset_with_fresh_soil_params_uses_their_tables() -> None:
+    """A reset with randomised soil builds (or reuses) that soil's FEE and capacity tables
+    and restores the terrain (timing: benchmarks/env_speed.py, mean_soil_reset_ms)."""
     base = slope(SURFACE, 15.0)
     m = SoilModel(base, BUCKET, SoilParams())
     rng = np.random.default_rng(0)
-    params = [SoilRandomization().sample(rng) for _ in range(50)]
-    start = time.process_time()
-    for p in params:
+    params = [SoilRandomization().sample(rng) for _ in range(20)]
+    for k, p in enumerate(params):
+        if k < 3:
+            scoop(m)
         m.reset(base, p)
-    assert (time.process_time() - start) / len(params) < 2.5e-3
+        assert m.params is p and m.held_volume == 0.0
+        assert m._fee is fee_mod.fee_table(p)  # the per-soil cache
+        want = capacity_mod.capacity_table(BUCKET.plate_length, BUCKET.back_height, p.repose_angle)
+        assert m._cap_table == want
+        np.testing.assert_array_equal(m.heights, base.heights)
+    caps = set()
+    for p in params[:5]:
+        m.reset(base, p)
+        caps.add(m.capacity(-2.5))
+    assert len(caps) > 1  # the repose angle changes what the bucket holds

@@ -4,7 +4,9 @@ The same surface as :class:`excav_gym.terrain.Heightmap` (bilinear between nodes
 to the edge values outside the grid, a point on a cell border belongs to the cell on its
 ``+x``/``+y`` side, the last row/column to the last cell), for a single point with
 ``math`` and for a handful of points with lean numpy. It reads a live array, so it
-follows the soil model's heights without copies. The tests check it against
+follows the soil model's heights without copies. Both classes implement
+:class:`~excav_gym.terrain_query.TerrainQuery` (``Surface.height``: one float point;
+``HeightQuery.height``: arrays). ``tests/test_terrain_query.py`` checks them against
 ``Heightmap.height``/``gradient``.
 """
 

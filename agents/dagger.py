@@ -18,30 +18,26 @@ import numpy as np
 from agents.bc import clone
 from agents.demos import DemoSet
 from agents.expert import ExpertConfig, PlannerExpert
+from agents.rollout import rollout
 
 
 def rollout_labels(model, env, expert: PlannerExpert, seed: int, use_expert: bool) -> dict:
-    """One episode: states, expert labels, outcome."""
-    obs, info = env.reset(seed=seed)
-    states, labels, actions, rewards = [], [], [], []
-    first, done = True, False
-    while not done:
+    """One episode of ``model`` (or of the expert, ``use_expert``) with the expert's label
+    of every visited state: states [n + 1], labels and executed actions [n], outcome."""
+    labels: list[np.ndarray] = []
+
+    def act(obs, first: bool):
         label = expert.act(obs, new_episode=first)
-        first = False
-        if use_expert:
-            act = label
-        else:
-            act, _ = model.predict(obs, deterministic=True)
-        states.append(np.asarray(obs, dtype=np.float32))
         labels.append(label)
-        actions.append(np.clip(np.asarray(act, dtype=np.float32), -1.0, 1.0))
-        obs, r, term, trunc, info = env.step(act)
-        rewards.append(float(r))
-        done = term or trunc
-    states.append(np.asarray(obs, dtype=np.float32))
+        return label if use_expert else model.predict(obs, deterministic=True)[0]
+
+    ep = rollout(env, act, seed=seed)
+    states = [np.asarray(o, dtype=np.float32) for o in [*ep.obs, ep.last_obs]]
+    actions = [np.clip(np.asarray(a, dtype=np.float32), -1.0, 1.0) for a in ep.actions]
+    info = ep.final_info
     return {"obs": np.array(states), "labels": np.array(labels), "actions": np.array(actions),
-            "rewards": rewards,
-            "terminated": bool(term), "success": bool(info["is_success"]),
+            "rewards": ep.rewards,
+            "terminated": ep.terminated, "success": bool(info["is_success"]),
             "kbf": float(info["kbf"]), "seed": seed}
 
 

@@ -31,6 +31,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from agents.rollout import rollout
+
 RULES = tuple(f"rule{k}" for k in range(1, 9))
 
 COLUMNS: tuple[tuple[str, str], ...] = (
@@ -123,30 +125,31 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
     """One seeded episode of ``agent`` in ``env``; metrics (and the episode record)."""
     u = env.unwrapped
     extra0 = agent.extra_time() if hasattr(agent, "extra_time") else 0.0
-    obs, info = env.reset(seed=seed)
-    q_prev = np.asarray(u.sim.joint_states()[0][:4], dtype=float)
-    costs = dict.fromkeys(RULES, 0.0)
-    total_cost, path, steps, think, worst = 0.0, 0.0, 0, 0.0, 0.0
-    done, first = False, True
-    while not done:
+    think, worst, path, q_prev = 0.0, 0.0, 0.0, None
+
+    def act(obs, first: bool):
+        nonlocal think, worst
         t0 = time.perf_counter()
         a = agent.act(obs, first)
         dt = time.perf_counter() - t0
         think += dt
         worst = max(worst, dt)
-        first = False
-        obs, _, term, trunc, info = env.step(a)
-        done = term or trunc
-        q = np.asarray(u.sim.joint_states()[0][:4], dtype=float)
-        path += float(np.linalg.norm(q - q_prev))
+        return a
+
+    def joints(*_) -> None:
+        nonlocal path, q_prev
+        q = u.joint_positions()
+        if q_prev is not None:
+            path += float(np.linalg.norm(q - q_prev))
         q_prev = q
-        steps += 1
-        total_cost += info["cost"]
-        for r in RULES:
-            costs[r] += info[f"cost_{r}"]
+
+    ep = rollout(env, act, seed=seed, on_reset=joints, on_step=joints, keep_infos=True)
+    info, steps = ep.final_info, ep.steps
+    total_cost = ep.info_sum("cost")
+    costs = {r: ep.info_sum(f"cost_{r}") for r in RULES}
     if hasattr(agent, "extra_time"):
         think += agent.extra_time() - extra0
-    vb = u.cfg.robot.bucket.volume
+    vb = u.robot.bucket.volume
     lo, hi = info["target_lo"], info["target_hi"]
     out = {
         "seed": int(seed),
@@ -158,7 +161,7 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
         "kbf": float(info["kbf"]),
         "target": [float(lo), float(hi)],
         "kbf_in_band": bool(lo <= info["kbf"] <= hi),
-        "cycle_time_s": steps * float(u.cfg.dt),
+        "cycle_time_s": steps * u.dt,
         "joint_path_rad": path,
         "cost": total_cost,
         **{f"cost_{r}": v for r, v in costs.items()},

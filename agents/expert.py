@@ -1,9 +1,11 @@
 """The planner expert: the one-stage planner plus a tracking controller, as a policy.
 
 :class:`PlannerExpert` is bound to one environment (``UR5DigEnv`` or any wrapper of it)
-because it needs what the observation does not hold: the reference terrain
-(``env.reference_terrain``), the joint state (``env.sim.joint_states()``) and the
-kinematics (``env.arm``, ``env.poser``). The target band is read from the observation.
+because it needs what the observation does not hold. It uses the env's public interface
+only: the reference terrain (``reference_terrain``), the joint state
+(``joint_positions()``), the kinematics (``arm``, ``pose_at(q)``, ``clearance_radii``),
+``robot``, ``rules``, ``dt``, and ``decode_observation(obs)`` for the target band, the
+time left and whether the tip is in the soil.
 
 An episode is three phases:
 
@@ -48,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from agents.reference import PathFollower, lift_action, task_line, wrap_near
-from excav_gym.envs.observation import KBF_SCALE
+from agents.rollout import rollout
 from excav_gym.plane import DigPlane
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
@@ -145,12 +147,11 @@ class PlannerExpert:
         self.cfg = config or ExpertConfig()
         u = self.env
         self.arm = u.arm
-        self.robot = u.cfg.robot
-        self.vmax = np.asarray(u.cfg.robot.vmax, dtype=float)
-        self.dt = float(u.cfg.dt)
+        self.robot = u.robot
+        self.vmax = np.asarray(self.robot.vmax, dtype=float)
+        self.dt = u.dt
         self.lower = np.asarray(self.robot.position_lower, dtype=float)
         self.upper = np.asarray(self.robot.position_upper, dtype=float)
-        self.slices = u.obs_builder.slices
         self.plans = 0
         self.plan_time_s = 0.0
         self.last_plan = None
@@ -167,11 +168,7 @@ class PlannerExpert:
         self._needs_plan = True
 
     def _joints(self) -> np.ndarray:
-        return np.asarray(self.env.sim.joint_states()[0][:4], dtype=float)
-
-    def _target(self, obs: np.ndarray) -> tuple[float, float]:
-        t = np.asarray(obs, dtype=float)[self.slices["target"]] * KBF_SCALE
-        return float(t[0]), float(t[1])
+        return self.env.joint_positions()
 
     def _band(self, target: tuple[float, float]) -> tuple[float, float]:
         lo, hi = target
@@ -197,7 +194,7 @@ class PlannerExpert:
             max_iter=c.max_iter,
             seed=int(seed),
             robot=self.robot,
-            rules=self.cfg.plan_rules(self.env.cfg.rules),
+            rules=self.cfg.plan_rules(self.env.rules),
         )
         t0 = time.perf_counter()
         try:
@@ -211,17 +208,17 @@ class PlannerExpert:
     def replan(self, obs: np.ndarray) -> bool:
         """Plan from the environment's current state; True when the expert has a dig to
         follow (a fresh plan, or the old one re-synchronised), False when it lifts out."""
-        obs = np.asarray(obs, dtype=float).reshape(-1)
+        o = self.env.decode_observation(obs)
         q = self._joints()
-        in_soil = obs[self.slices["in_soil"]][0] > 0.5 or obs[self.slices["depth"]][0] > 0.0
+        in_soil = o.in_soil or o.depth > 0.0
         if in_soil:
             if self._follow is not None:
                 return self._resync(q)
             self.phase, self._needs_plan = "lift", False
             return False
-        pose = self.env.poser.pose(q, (0.0, 0.0, 0.0, 0.0))
+        pose = self.env.pose_at(q)
         d = DigPlane.radial_of(pose.normal)  # the plane's horizontal direction (r growing)
-        band = self._band(self._target(obs))
+        band = self._band(o.target)
         x0, y0 = pose.tip_world[0], pose.tip_world[1]
         best, best_margin = None, -math.inf
         for i, off in enumerate(self.cfg.entry_offsets):
@@ -244,14 +241,13 @@ class PlannerExpert:
         return True
 
     def arm_clearance(self, res) -> np.ndarray:
-        """Smallest height (m) of each arm clearance point's body (``env.poser.names``)
+        """Smallest height (m) of each arm clearance point's body (``env.clearance_names``)
         above the reference terrain along the plan's dense samples (the planner
         constrains the bucket only, not the arm)."""
-        poser, terrain = self.env.poser, self.env.reference_terrain
-        zero = (0.0, 0.0, 0.0, 0.0)
-        pts = np.array([poser.pose(q[:4], zero).points_world for q in res.samples["q"]])
-        ground = terrain.height(pts[..., 0], pts[..., 1])
-        return np.min(pts[..., 2] - np.asarray(poser.radii) - ground, axis=0)
+        env = self.env
+        pts = np.array([env.pose_at(q[:4]).points_world for q in res.samples["q"]])
+        ground = env.reference_terrain.height(pts[..., 0], pts[..., 1])
+        return np.min(pts[..., 2] - np.asarray(env.clearance_radii) - ground, axis=0)
 
     def clearance_margin(self, res) -> float:
         """``min(clearance - required)`` over the arm points (>= 0: the plan is kept)."""
@@ -328,8 +324,7 @@ class PlannerExpert:
     def act(self, obs: np.ndarray, new_episode: bool = False) -> np.ndarray:
         """The action (float32 (4,)) for the current state (a function of the joints and
         the progress along the plan, not of time)."""
-        obs = np.asarray(obs, dtype=float).reshape(-1)
-        if new_episode or obs[self.slices["time_left"]][0] >= 1.0:
+        if new_episode or self.env.decode_observation(obs).time_left >= 1.0:
             self.reset()
         if self._needs_plan:
             self.replan(obs)
@@ -367,34 +362,27 @@ class PlannerExpert:
 
 
 def run_episode(env, expert: PlannerExpert, seed: int | None = None, record: bool = False,
-                noise: float = 0.0):
-    """Run one expert episode; returns a dict of arrays (obs, executed actions, expert
-    labels, rewards, ...) and the final info. ``seed`` seeds ``env.reset`` (and the
-    noise); ``noise``: std of Gaussian noise added to the executed action (clipped to
+                noise: float = 0.0) -> dict:
+    """Run one expert episode; returns a dict of lists (``obs``, executed ``actions``,
+    expert ``labels``, ``rewards``, step ``infos`` when ``record``), ``final_info``,
+    ``last_obs`` and ``terminated``. ``seed`` seeds ``env.reset`` (and the noise);
+    ``noise``: std of Gaussian noise added to the executed action (clipped to
     ``[-1, 1]``); the label is always the expert's own action."""
-    obs, info = env.reset(seed=seed)
     rng = np.random.default_rng(None if seed is None else [int(seed), 7])
-    out = {"obs": [], "actions": [], "labels": [], "rewards": [], "infos": []}
-    done, first = False, True
-    while not done:
+    labels: list[np.ndarray] = []
+
+    def act(obs, first: bool) -> np.ndarray:
         label = expert.act(obs, new_episode=first)
-        a = label
+        labels.append(label)
         if noise > 0:
             a = np.clip(label + noise * rng.standard_normal(label.shape), -1.0, 1.0)
-            a = a.astype(np.float32)
-        first = False
-        out["obs"].append(obs)
-        out["labels"].append(label)
-        out["actions"].append(a)
-        obs, r, term, trunc, info = env.step(a)
-        out["rewards"].append(float(r))
-        if record:
-            out["infos"].append(info)
-        done = term or trunc
-    out["final_info"] = info
-    out["last_obs"] = obs
-    out["terminated"] = bool(term)
-    return out
+            return a.astype(np.float32)
+        return label
+
+    ep = rollout(env, act, seed=seed, keep_infos=record)
+    return {"obs": ep.obs, "actions": ep.actions, "labels": labels, "rewards": ep.rewards,
+            "infos": ep.infos, "final_info": ep.final_info, "last_obs": ep.last_obs,
+            "terminated": ep.terminated}
 
 
 __all__ = ["PHASES", "ExpertConfig", "PlannerExpert", "run_episode"]

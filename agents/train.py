@@ -165,18 +165,15 @@ class CurveEvaluator:
         self.seeds = [cfg.eval.seed + 50_000 + i for i in range(cfg.eval.curve_episodes)]
 
     def __call__(self, model) -> dict:
+        from agents.rollout import rollout
+
         succ, cost, kbf = [], [], []
         for s in self.seeds:
-            obs, _ = self.env.reset(seed=s)
-            done, c = False, 0.0
-            while not done:
-                a, _ = model.predict(obs, deterministic=True)
-                obs, _, term, trunc, info = self.env.step(a)
-                done = term or trunc
-                c += info["cost"]
-            succ.append(info["is_success"])
-            cost.append(c)
-            kbf.append(info["kbf"])
+            ep = rollout(self.env, lambda o, _: model.predict(o, deterministic=True)[0], seed=s,
+                         keep_infos=True)
+            succ.append(ep.final_info["is_success"])
+            cost.append(ep.info_sum("cost"))
+            kbf.append(ep.final_info["kbf"])
         return {"success_rate": float(np.mean(succ)), "mean_cost": float(np.mean(cost)),
                 "mean_kbf": float(np.mean(kbf)), "episodes": len(self.seeds)}
 

@@ -211,3 +211,99 @@ def test_surface_along_a_line():
         d = (math.cos(ang), math.sin(ang))
         got = s.along(x0, y0, d[0], d[1], t)
         np.testing.assert_allclose(got, hm.height(x0 + t * d[0], y0 + t * d[1]), atol=1e-15)
+
+
+# --------------------------------------------------------------------- task outcome
+def _task_and_state(**kw):
+    from dataclasses import replace
+
+    from excav_gym.envs.task import DigTask, Grid, StepState
+
+    cfg = EnvConfig()
+    task = DigTask(cfg.task, cfg.robot, ARM, Grid(cfg.grid_x, cfg.grid_y, cfg.grid_resolution),
+                   rules=cfg.rules)
+    lo, hi = np.asarray(cfg.robot.position_lower), np.asarray(cfg.robot.position_upper)
+    running = StepState(q=0.5 * (lo + hi)[:4], clearance=0.1, in_soil=True, was_in_soil=True,
+                        heel_depth=0.01, held_volume=2e-4, heading=(0.0, 1.0), kbf=1.2,
+                        target=(1.0, 1.5), steps=10, horizon=150)
+    return task, replace(running, **kw), (lo, hi)
+
+
+def _no_contact_query():
+    raise AssertionError("arm contacts must not be queried after an earlier failure")
+
+
+def test_task_outcome_decides_termination_and_success():
+    from excav_gym.envs.task import TERMINATION_REASONS
+
+    task, st, (lo, hi) = _task_and_state()
+    seen = []
+    out = task.outcome(st, lambda: ())
+    assert (out.terminated, out.truncated, out.reason, out.is_success) == (False, False, "", False)
+    seen.append(out.reason)
+    # failures, in order: joint limit, clearance (neither queries contacts), arm contact
+    q = st.q.copy()
+    q[2] = hi[2] - 1e-4
+    for kw, query, reason in [({"q": q}, _no_contact_query, "joint_limit"),
+                              ({"clearance": -1e-3}, _no_contact_query, "clearance"),
+                              ({}, lambda: ("wrist_3_link",), "arm_contact")]:
+        _, s, _ = _task_and_state(**kw)
+        out = task.outcome(s, query)
+        assert out.terminated and not out.truncated and not out.is_success and out.reason == reason
+        seen.append(out.reason)
+    assert task.outcome(st, lambda: ("wrist_3_link",)).contacts == ("wrist_3_link",)
+    # leaving the soil: success needs fill > min_fill, heading up, K_bf in the band
+    left = {"in_soil": False, "heel_depth": 0.0}
+    _, s, _ = _task_and_state(**left)
+    out = task.outcome(s, lambda: ())
+    assert out.terminated and out.is_success and out.reason == "success"
+    seen.append(out.reason)
+    for bad in ({"kbf": 1.6}, {"held_volume": 0.0}, {"heading": (1.0, 0.0)}):
+        _, s, _ = _task_and_state(**left, **bad)
+        out = task.outcome(s, lambda: ())
+        assert out.terminated and not out.is_success and out.reason == "left_terrain", bad
+    seen.append(out.reason)
+    # not yet left: heel still in, or never in the soil
+    for kw in ({"in_soil": False, "heel_depth": 1e-3}, {"in_soil": False, "was_in_soil": False,
+                                                          "heel_depth": -0.05}):
+        _, s, _ = _task_and_state(**kw)
+        assert task.outcome(s, lambda: ()).reason == ""
+    # the time limit truncates (a termination on the last step wins)
+    _, s, _ = _task_and_state(steps=150)
+    out = task.outcome(s, lambda: ())
+    assert out.truncated and not out.terminated and out.reason == "time_limit"
+    seen.append(out.reason)
+    _, s, _ = _task_and_state(steps=150, clearance=-1.0)
+    assert task.outcome(s, _no_contact_query).terminated
+    assert sorted(seen) == sorted(TERMINATION_REASONS)  # one owner of the reason names
+
+
+def test_observation_decode_inverts_build():
+    robot = RobotConfig()
+    b = ObservationBuilder(robot, 16, (0.25, 0.1), 4e-4)
+    rng = np.random.default_rng(0)
+    lo, hi = np.asarray(robot.position_lower)[:4], np.asarray(robot.position_upper)[:4]
+    for _ in range(20):
+        q = rng.uniform(lo, hi)
+        qd = rng.uniform(-1, 1, 4) * np.asarray(robot.vmax)
+        tip = (float(rng.uniform(0.4, 1.0)), float(rng.uniform(-0.2, 0.3)))
+        a = rng.uniform(-np.pi, np.pi)
+        heading = (math.cos(a), math.sin(a))
+        v = (float(rng.uniform(-0.3, 0.3)), float(rng.uniform(-0.3, 0.3)))
+        profile = tip[1] + rng.uniform(-0.3, 0.3, 16)
+        kbf, target = float(rng.uniform(0, 3)), (1.0, 1.5)
+        held, left, in_soil, depth = float(rng.uniform(0, 4e-4)), 0.25, bool(rng.random() < 0.5), 0.03
+        o = b.decode(b.build(q, qd, tip, heading, v, profile, kbf, target, held, left, in_soil,
+                             depth))
+        tol = {"rtol": 1e-6, "atol": 2e-6}
+        np.testing.assert_allclose(o.q, q, **tol)
+        np.testing.assert_allclose(o.qd, qd, **tol)
+        np.testing.assert_allclose(o.tip, tip, **tol)
+        np.testing.assert_allclose(o.heading, heading, **tol)
+        np.testing.assert_allclose(o.tip_velocity, v, **tol)
+        np.testing.assert_allclose(o.profile, profile, **tol)
+        np.testing.assert_allclose([o.kbf, *o.target, o.time_left, o.depth],
+                                   [kbf, *target, left, depth], **tol)
+        assert o.held == pytest.approx(held, rel=1e-6, abs=1e-12) and o.in_soil is in_soil
+    with pytest.raises(ValueError, match="does not match the layout's 37"):
+        b.decode(np.zeros(41))

@@ -2,16 +2,18 @@
 
 The environment only joins the pieces: :class:`~excav_gym.bullet_sim.BulletSim` (the
 physics), :class:`~excav_gym.soil.SoilModel` (the soil), :class:`~excav_gym.envs.pose.Poser`
-(closed-form kinematics), :class:`~excav_gym.envs.task.DigTask` (episode draws, success
-and failure), :class:`~excav_gym.envs.costs.DigCosts` (the eight rules as costs),
-:mod:`~excav_gym.envs.rewards` and :class:`~excav_gym.envs.observation.ObservationBuilder`.
+(closed-form kinematics), :class:`~excav_gym.envs.task.DigTask` (episode draws; it
+decides termination, truncation and success from what the env measured),
+:class:`~excav_gym.envs.costs.DigCosts` (the eight rules as costs),
+:mod:`~excav_gym.envs.rewards`, :class:`~excav_gym.envs.observation.ObservationBuilder`
+and :class:`~excav_gym.envs.heightfield.LazyHeightfield`.
 
 Control step (10 Hz): the normalised action times ``vmax`` becomes the velocity target of
 the four active joints; 24 physics steps (240 Hz) run with the soil force of the previous
 control step applied to the bucket in each; then the bucket pose (closed form, from the
 PyBullet joint states) steps the soil model once over the 0.1 s, whose new force and
 held-soil mass load the bucket for the next control step (a one-step lag). The PyBullet
-heightfield follows the soil heights (see :meth:`UR5DigEnv._sync_heightfield`).
+heightfield follows the soil heights lazily (:mod:`excav_gym.envs.heightfield`).
 
 Swept volume and ``K_bf`` accumulate per step over the tip segment against the terrain
 as it was at reset (the paper's definition); ``excavated_volume`` is the soil the model
@@ -24,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import gymnasium as gym
 import numpy as np
@@ -34,17 +36,22 @@ from excav_gym.bullet_sim import BulletSim, Camera, TerrainGrid
 from excav_gym.config import from_dict
 from excav_gym.envs.config import EnvConfig, RewardWeights
 from excav_gym.envs.costs import RULE_NAMES, DigCosts, Sample
-from excav_gym.envs.observation import ObservationBuilder
+from excav_gym.envs.heightfield import LazyHeightfield
+from excav_gym.envs.observation import Observation, ObservationBuilder
 from excav_gym.envs.pose import Pose, Poser
 from excav_gym.envs.record import EpisodeRecord, RecordBuffer
 from excav_gym.envs.rewards import INFO_KEYS as REWARD_KEYS
 from excav_gym.envs.rewards import reward_terms, zero_terms
 from excav_gym.envs.surface import HeightQuery, Surface
-from excav_gym.envs.task import DigTask, Grid, joint_at_limit, success
+from excav_gym.envs.task import DigTask, Grid, StepState
 from excav_gym.kinematics import load_arm
 from excav_gym.plane import DigPlane
 from excav_gym.soil import SoilModel, SoilParams
 from excav_gym.swept_volume import fill_factor, swept_volume
+
+if TYPE_CHECKING:
+    from excav_gym.config import RuleConfig
+    from excav_gym.terrain import Heightmap
 
 COST_KEYS: tuple[str, ...] = tuple(f"cost_{n}" for n in RULE_NAMES)
 
@@ -56,7 +63,7 @@ INFO_KEYS: tuple[str, ...] = (
     "excavated_volume",
     "is_success",
     *REWARD_KEYS,
-    "terminated_reason",
+    "terminated_reason",  # one of excav_gym.envs.task.TERMINATION_REASONS
     "held_volume",
     "soil_total_volume",
     "target_lo",
@@ -104,6 +111,12 @@ class UR5DigEnv(gym.Env):
     ``config.reward``), ``cost_as_penalty`` (lambda: adds ``-lambda * cost`` to the
     reward), ``config`` (an EnvConfig or a dict of its fields),
     ``render_width``/``render_height`` (pixels) and ``camera`` (a Camera).
+
+    Public interface for agents (the planner expert, the evaluation): ``arm`` (the
+    PlanarArm model), ``robot`` (RobotConfig), :attr:`rules`, :attr:`dt`,
+    :attr:`reference_terrain`, :attr:`clearance_names`/:attr:`clearance_radii`,
+    :meth:`joint_positions`, :meth:`pose_at`, :meth:`decode_observation`,
+    :meth:`episode_record` and :meth:`terrain_check`; the rest is internal.
     """
 
     metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 10}
@@ -152,15 +165,8 @@ class UR5DigEnv(gym.Env):
         self.poser = Poser(self.arm)
         self.grid = Grid(cfg.grid_x, cfg.grid_y, cfg.grid_resolution)
         template = self.grid.template()
-        self.task = DigTask(
-            cfg.task,
-            cfg.robot,
-            self.arm,
-            self.grid,
-            terrain=terrain,
-            target=target,
-            start_x=start_x,
-        )
+        self.task = DigTask(cfg.task, cfg.robot, self.arm, self.grid, terrain=terrain,
+                            target=target, start_x=start_x, rules=cfg.rules)
         self.sim = BulletSim(
             cfg.robot,
             TerrainGrid(
@@ -179,8 +185,7 @@ class UR5DigEnv(gym.Env):
         self._vmax = np.asarray(cfg.robot.vmax)
         self._volume = cfg.robot.bucket.volume
         self._record = RecordBuffer()
-        self._hf_heights = np.array(self.sim.terrain)
-        self._hf_box: tuple[int, int, int, int] | None = None
+        self._hf = LazyHeightfield(self.sim, cfg.sync_tol)
         self._episode = None
         self._started = False
 
@@ -211,42 +216,6 @@ class UR5DigEnv(gym.Env):
                 low = c
         return low
 
-    def _mark_dirty(self, box: tuple[int, int, int, int] | None) -> None:
-        if box is None:
-            return
-        self._soil_total = None
-        b = self._hf_box
-        self._hf_box = (
-            box
-            if b is None
-            else (min(b[0], box[0]), max(b[1], box[1]), min(b[2], box[2]), max(b[3], box[3]))
-        )
-
-    def _sync_heightfield(self, force: bool = False, boxes=None) -> None:
-        """Rewrite the PyBullet heightfield from the soil heights when they changed by
-        more than ``sync_tol`` since the last write (any change when ``force``), looking
-        only inside the grid ``boxes`` ``(i0, i1, j0, j1)`` when given.
-
-        Rewriting costs milliseconds, and the heightfield only serves arm-contact
-        queries, ray queries and rendering (the bucket-soil contact is the soil model),
-        so it is written lazily, right before one of those needs it; for a contact query
-        only when the soil changed under the links being queried."""
-        b = self._hf_box
-        if b is None:
-            return
-        new, old = self.soil.heights, self._hf_heights
-        diff = 0.0
-        for i0, i1, j0, j1 in [b] if boxes is None else boxes:
-            i0, i1, j0, j1 = max(i0, b[0]), min(i1, b[1]), max(j0, b[2]), min(j1, b[3])
-            if i0 < i1 and j0 < j1:
-                diff = max(diff, float(np.max(np.abs(new[i0:i1, j0:j1] - old[i0:i1, j0:j1]))))
-        if diff > (0.0 if force else self.cfg.sync_tol):
-            self.sim.set_terrain(new)
-            old[...] = new
-            self._hf_box = None
-        elif diff == 0.0 and boxes is None:
-            self._hf_box = None
-
     def _total_volume(self) -> float:
         """Terrain + held soil volume (m^3), recomputed only after the soil changed."""
         held = self.soil.held_volume
@@ -260,7 +229,7 @@ class UR5DigEnv(gym.Env):
         near = self.sim.links_near_terrain(self.soil.heights)
         if not near:
             return ()
-        self._sync_heightfield(boxes=list(near.values()))
+        self._hf.sync(self.soil.heights, boxes=list(near.values()))
         return self.sim.arm_terrain_contacts(links=tuple(near))
 
     def _horizon(self) -> int:
@@ -290,8 +259,7 @@ class UR5DigEnv(gym.Env):
         self._ref_map = hm
         self.soil.reset(hm, ep.soil)
         self._surface = Surface(self.soil.heights, hm.origin, hm.resolution)
-        nx, ny = hm.heights.shape
-        self._hf_box = (0, nx, 0, ny)
+        self._hf.mark_all()
         self._soil_total = None
         self.sim.reset_joints(ep.q0)
         self.sim.apply_bucket_force(None, None)
@@ -312,14 +280,7 @@ class UR5DigEnv(gym.Env):
         self._record.clear()
         self._record.append(pose.tip, pose.heading, 0.0, 0.0, 0.0)
         self._record_start = (pose.swing, self.arm.offset)
-        info = self._info(
-            costs=(0.0,) * 8,
-            rewards=zero_terms(),
-            success=False,
-            reason="",
-            soil=None,
-            contacts=(),
-        )
+        info = self._info((0.0,) * 8, zero_terms(), False, "", None, ())
         return self._observation(pose, s), info
 
     def step(self, action):
@@ -338,7 +299,10 @@ class UR5DigEnv(gym.Env):
         )
         sim.apply_bucket_force(st.force, pose.tip_world)
         sim.set_bucket_payload(st.held_mass)
-        self._mark_dirty(self.soil.dirty_region())
+        box = self.soil.dirty_region()
+        if box is not None:
+            self._soil_total = None
+            self._hf.mark(box)
         if self._surface.heights is not self.soil.heights:  # the model swapped its array
             self._surface = Surface(
                 self.soil.heights, self._ref_map.origin, self._ref_map.resolution
@@ -356,33 +320,12 @@ class UR5DigEnv(gym.Env):
 
         in1 = self.costs.in_soil(s1)
         self._was_in = self._was_in or in1
-        reason = ""
-        contacts: tuple[str, ...] = ()
         clearance = self._clearance(pose)
-        if joint_at_limit(q, self.robot, cfg.task.joint_limit_margin):
-            reason = "joint_limit"
-        elif clearance < 0.0:
-            reason = "clearance"
-        else:
-            contacts = self._arm_contacts(clearance)
-            if contacts:
-                reason = "arm_contact"
-        ok = False
-        if not reason and self._was_in and not in1 and self._heel_depth(pose) <= 0.0:
-            ok = success(
-                self.soil.held_volume,
-                self._volume,
-                cfg.task.min_fill,
-                pose.heading,
-                cfg.rules,
-                self._kbf,
-                self._target,
-            )
-            reason = "success" if ok else "left_terrain"
-        terminated = bool(reason)
-        truncated = not terminated and self._steps >= self._horizon_steps
-        if truncated:
-            reason = "time_limit"
+        state = StepState(q, clearance, in1, self._was_in, self._heel_depth(pose),
+                          self.soil.held_volume, pose.heading, self._kbf, self._target,
+                          self._steps, self._horizon_steps)
+        out = self.task.outcome(state, lambda: self._arm_contacts(clearance))
+        terminated, truncated, ok = out.terminated, out.truncated, out.is_success
         sc = self.costs.step(s1, self._crossing_surface(p0, pose), final=terminated or truncated)
         cost = sc.total
         rewards = reward_terms(
@@ -397,9 +340,9 @@ class UR5DigEnv(gym.Env):
         )
         reward = float(sum(rewards.values()))
         self._pose, self._s, self._q, self._qd = pose, s1, q, qd
-        self._done_reason = reason
+        self._done_reason = out.reason
         self._record.append(pose.tip, pose.heading, self._kbf, cost, self.soil.held_volume)
-        info = self._info(sc.costs, rewards, ok, reason, st, contacts)
+        info = self._info(sc.costs, rewards, ok, out.reason, st, out.contacts)
         if self.render_mode == "human":
             self.render()
         return self._observation(pose, s1), reward, terminated, truncated, info
@@ -476,7 +419,7 @@ class UR5DigEnv(gym.Env):
                 'render_mode="rgb_array" (or "human")'
             )
             return None
-        self._sync_heightfield(force=True)
+        self._hf.sync(self.soil.heights, force=True)
         if self.render_mode == "rgb_array":
             w, h = self.render_size
             return self.sim.render_rgb(w, h, self.camera)
@@ -487,32 +430,55 @@ class UR5DigEnv(gym.Env):
         if not self._started:
             raise RuntimeError("call reset() before episode_record()")
         swing, lat = self._record_start
-        r = np.linspace(0.2, 1.05, 341)
-        x, y = DigPlane.xy_cs(math.cos(swing), math.sin(swing), r, lat)
-        arr = self._record.arrays()
-        return EpisodeRecord(
-            swing=swing,
-            lateral=lat,
-            r=r,
-            before=self._ref.heights_at(x, y),
-            after=self._surface.heights_at(x, y),
-            target=self._target,
-            outcome=self._done_reason,
-            bucket_volume=self._volume,
-            **arr,
-        )
+        return self._record.snapshot(swing, lat, self._ref.heights_at, self._surface.heights_at,
+                                     self._target, self._done_reason, self._volume)
 
     def terrain_check(self, xy: Any) -> tuple[np.ndarray, np.ndarray]:
         """Soil heights (numpy) and PyBullet heightfield heights (ray tests) at world
         points ``xy [k, 2]``, after writing the heightfield: the two must agree."""
-        self._sync_heightfield(force=True)
+        self._hf.sync(self.soil.heights, force=True)
         xy = np.atleast_2d(np.asarray(xy, dtype=float))
         return self._surface.heights_at(xy[:, 0], xy[:, 1]), self.sim.terrain_heights_at(xy)
 
+    # ----------------------------------------------------------------- public interface
     @property
-    def reference_terrain(self):
-        """The terrain of this episode before any digging (a Heightmap)."""
+    def reference_terrain(self) -> Heightmap:
+        """The terrain of this episode before any digging (world frame, m)."""
         return self._ref_map
+
+    @property
+    def rules(self) -> RuleConfig:
+        """The eight rules' parameters (the costs and the success test use them)."""
+        return self.cfg.rules
+
+    @property
+    def dt(self) -> float:
+        """The control step (s)."""
+        return float(self.cfg.dt)
+
+    @property
+    def clearance_names(self) -> tuple[str, ...]:
+        """Names of the arm's clearance points (elbow, wrists, flange), in order."""
+        return self.poser.names
+
+    @property
+    def clearance_radii(self) -> tuple[float, ...]:
+        """Radii (m) of the bodies about the clearance points that must stay above the soil."""
+        return self.poser.radii
+
+    def joint_positions(self) -> np.ndarray:
+        """The four active joints' angles now (rad, float64), read from the simulator."""
+        return np.asarray(self.sim.joint_states()[0][:4], dtype=float)
+
+    def pose_at(self, q: Any) -> Pose:
+        """The closed-form pose at rest at active joints ``q`` (4, rad): tip, heel and the
+        clearance points (``points_world``; world frame, m), the digging plane's unit
+        ``normal`` and the swing."""
+        return self.poser.pose(q, (0.0, 0.0, 0.0, 0.0))
+
+    def decode_observation(self, obs: Any) -> Observation:
+        """An observation of this env in physical units (:class:`Observation`)."""
+        return self.obs_builder.decode(obs)
 
     def close(self) -> None:
         sim = getattr(self, "sim", None)

@@ -19,9 +19,15 @@ order (``ObservationBuilder.slices`` maps a name to its slice):
 ``in_soil``        1     1 when the tip is below the reference (pre-dig) surface
 ``depth``          1     tip depth below the reference surface / 0.1 m
 =================  ====  ==========================================================
+
+:meth:`ObservationBuilder.decode` inverts the layout: an :class:`Observation` in physical
+units (the one place besides :meth:`~ObservationBuilder.build` that knows the slices and
+scales).
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 from gymnasium import spaces
@@ -57,8 +63,36 @@ LAYOUT = layout(16)
 """The default layout (16 profile points)."""
 
 
+@dataclass(frozen=True)
+class Observation:
+    """One observation in physical units, in the digging plane (``r`` along the plane, world
+    ``z`` up; m, rad, s). A feature clipped at ``+-BOUND`` decodes to the clipped value.
+
+    ``q`` [4] active joints (rad); ``qd`` [4] their velocities (rad/s); ``tip`` ``(r, z)``
+    (m); ``heading`` unit ``(h_r, h_z)``; ``tip_velocity`` in-plane (m/s); ``profile`` [P]
+    soil surface heights (m, world ``z``) at the tip's ``r + profile_offsets``; ``kbf`` the
+    fill factor so far and ``target`` its band ``(lo, hi)``; ``held`` soil in the bucket
+    (m^3); ``time_left`` remaining fraction of the episode; ``in_soil`` the tip below the
+    reference surface; ``depth`` (m) of the tip below it.
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    tip: tuple[float, float]
+    heading: tuple[float, float]
+    tip_velocity: tuple[float, float]
+    profile: np.ndarray
+    kbf: float
+    target: tuple[float, float]
+    held: float
+    time_left: float
+    in_soil: bool
+    depth: float
+
+
 class ObservationBuilder:
-    """Builds the observation from plain floats; owns the space and the layout."""
+    """Builds the observation from plain floats and decodes it; owns the space and the
+    layout."""
 
     def __init__(
         self,
@@ -80,6 +114,7 @@ class ObservationBuilder:
         self._inv_vmax = 1.0 / np.asarray(robot.vmax)
         behind, ahead = profile_range
         self.profile_offsets = np.linspace(-behind, ahead, int(profile_points))
+        self._volume = float(bucket_volume)
         self._inv_volume = 1.0 / bucket_volume
         self.space = spaces.Box(-BOUND, BOUND, shape=(self.size,), dtype=np.float32)
         self._buf = np.zeros(self.size)
@@ -127,3 +162,29 @@ class ObservationBuilder:
         )
         np.clip(b, -BOUND, BOUND, out=b)
         return b.astype(np.float32)
+
+    def decode(self, obs: np.ndarray) -> Observation:
+        """The :class:`Observation` of a vector ``obs`` [size] (or [1, size]) that
+        :meth:`build` made: each feature unscaled (float64)."""
+        x = np.asarray(obs, dtype=np.float64).reshape(-1)
+        if x.shape != (self.size,):
+            raise ValueError(
+                f"observation of shape {np.shape(obs)} does not match the layout's {self.size}"
+            )
+        f = {name: x[sl] for name, sl in self.slices.items()}
+        tip_z = float(f["tip"][1] * Z_SCALE)
+        return Observation(
+            q=f["q"] / self._inv_half + self._mid,
+            qd=f["qd"] / self._inv_vmax,
+            tip=(float(f["tip"][0] * R_SCALE + R_CENTRE), tip_z),
+            heading=(float(f["heading"][0]), float(f["heading"][1])),
+            tip_velocity=(float(f["tip_velocity"][0] * V_SCALE),
+                          float(f["tip_velocity"][1] * V_SCALE)),
+            profile=f["profile"] * PROFILE_SCALE + tip_z,
+            kbf=float(f["kbf"][0] * KBF_SCALE),
+            target=(float(f["target"][0] * KBF_SCALE), float(f["target"][1] * KBF_SCALE)),
+            held=float(f["held"][0] * self._volume),
+            time_left=float(f["time_left"][0]),
+            in_soil=bool(f["in_soil"][0] > 0.5),
+            depth=float(f["depth"][0] * PROFILE_SCALE),
+        )

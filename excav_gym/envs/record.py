@@ -8,9 +8,13 @@ and now (the soil's current heights).
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
+from excav_gym.plane import DigPlane
 
 
 @dataclass
@@ -57,6 +61,33 @@ class RecordBuffer:
         self.kbf.append(kbf)
         self.cost.append(cost)
         self.held.append(held)
+
+    def snapshot(
+        self,
+        swing: float,
+        lateral: float,
+        before: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        after: Callable[[np.ndarray, np.ndarray], np.ndarray],
+        target: tuple[float, float],
+        outcome: str,
+        bucket_volume: float,
+    ) -> EpisodeRecord:
+        """The record so far in the plane of ``swing``/``lateral`` (rad, m), the profiles
+        sampled at ``r`` in ``[0.2, 1.05]`` m by ``before``/``after`` (world ``(x, y)`` ->
+        heights, m)."""
+        r = np.linspace(0.2, 1.05, 341)
+        x, y = DigPlane.xy_cs(math.cos(swing), math.sin(swing), r, lateral)
+        return EpisodeRecord(
+            swing=swing,
+            lateral=lateral,
+            r=r,
+            before=before(x, y),
+            after=after(x, y),
+            target=target,
+            outcome=outcome,
+            bucket_volume=bucket_volume,
+            **self.arrays(),
+        )
 
     def arrays(self) -> dict[str, np.ndarray]:
         return {

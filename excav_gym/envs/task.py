@@ -1,21 +1,24 @@
-"""The digging task: what an episode starts from and when it ends.
+"""The digging task: what an episode starts from, when it ends and whether it succeeded.
 
 :meth:`DigTask.sample` draws an :class:`Episode` from the environment's random generator:
 the terrain (flat, slope or smooth random, weighted; or one fixed terrain), the soil
 parameters (:class:`~excav_gym.soil.SoilRandomization`), the target ``K_bf`` band and a
 start configuration that holds the bucket tip 2-6 cm above the surface at ``x`` in
 ``[0.55, 0.85]`` m with the heading about -135 deg (elbow up, by closed-form IK).
-:func:`joint_at_limit` and :func:`success` are the termination tests the environment
-applies (with its arm-contact and clearance checks): failure (a joint at its limit, an
-arm link touching the terrain, a clearance point below the surface) or the bucket leaving
-the terrain after having been in it, successfully (holding more than ``min_fill`` of the
-bucket volume, heading up within rule 7's cone, ``K_bf`` in the band) or not.
+
+:meth:`DigTask.outcome` judges every control step from a :class:`StepState` (the
+quantities the environment measured) and returns an :class:`Outcome`: failure (a joint
+at its limit, a clearance point below the soil surface, an arm link touching the
+terrain), the bucket leaving the terrain after having been in it, successfully (holding
+more than ``min_fill`` of the bucket volume, heading up within rule 7's cone, ``K_bf`` in
+the band) or not, or the time limit. :data:`TERMINATION_REASONS` names every reason.
 """
 
 from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -39,7 +42,8 @@ TERMINATION_REASONS = (
     "clearance",
     "time_limit",
 )
-"""Values of ``info["terminated_reason"]`` ("" while the episode runs)."""
+"""Every value of ``Outcome.reason`` and ``info["terminated_reason"]`` ("" while the
+episode runs), in the order :meth:`DigTask.outcome` tests them (after "")."""
 
 
 @dataclass(frozen=True)
@@ -101,7 +105,8 @@ def parse_terrain(terrain) -> tuple[str, Heightmap | None]:
 
 
 class DigTask:
-    """Episode sampling for one environment configuration."""
+    """Episode sampling and the step outcome for one environment configuration
+    (``rules``: the success test's rule 7 cone; default :class:`RuleConfig`)."""
 
     def __init__(
         self,
@@ -112,8 +117,10 @@ class DigTask:
         terrain=None,
         target: tuple[float, float] | None = None,
         start_x: float | None = None,
+        rules: RuleConfig | None = None,
     ) -> None:
         self.cfg, self.robot, self.arm, self.grid = cfg, robot, arm, grid
+        self.rules = rules if rules is not None else RuleConfig()
         self.mode, fixed = parse_terrain(terrain)
         self.fixed = grid.resample(fixed) if fixed is not None else None
         if target is not None:
@@ -209,8 +216,73 @@ class DigTask:
         return replace(ep, q0=q, start=start)
 
 
-# --------------------------------------------------------------------- outcome
+    # ----------------------------------------------------------------- outcome
+    def outcome(self, st: StepState, arm_contacts: Callable[[], tuple[str, ...]]) -> Outcome:
+        """Termination, truncation, reason and success after one control step.
+
+        ``arm_contacts`` queries the arm links touching the terrain; it is called only
+        when no joint is at its limit and no clearance point is below the surface."""
+        c = self.cfg
+        reason, contacts = "", ()
+        if joint_at_limit(st.q, self.robot, c.joint_limit_margin):
+            reason = "joint_limit"
+        elif st.clearance < 0.0:
+            reason = "clearance"
+        else:
+            contacts = arm_contacts()
+            if contacts:
+                reason = "arm_contact"
+        ok = False
+        if not reason and st.was_in_soil and not st.in_soil and st.heel_depth <= 0.0:
+            ok = success(st.held_volume, self.robot.bucket.volume, c.min_fill, st.heading,
+                         self.rules, st.kbf, st.target)
+            reason = "success" if ok else "left_terrain"
+        terminated = bool(reason)
+        truncated = not terminated and st.steps >= st.horizon
+        if truncated:
+            reason = "time_limit"
+        return Outcome(terminated, truncated, reason, ok, contacts)
+
+
+@dataclass(frozen=True)
+class StepState:
+    """What :meth:`DigTask.outcome` judges, measured after a control step.
+
+    ``q`` active joints (rad); ``clearance`` lowest height (m) of an arm point's body above
+    the current soil surface; ``in_soil`` the tip below the reference (pre-dig) surface now,
+    ``was_in_soil`` at any step of the episode so far (this one included); ``heel_depth``
+    (m) of the bucket heel below the reference surface; ``held_volume`` (m^3) the soil in
+    the bucket; ``heading`` the unit in-plane heading ``(h_r, h_z)``; ``kbf`` the fill
+    factor so far and ``target`` its band; ``steps`` taken of ``horizon``.
+    """
+
+    q: np.ndarray
+    clearance: float
+    in_soil: bool
+    was_in_soil: bool
+    heel_depth: float
+    held_volume: float
+    heading: tuple[float, float]
+    kbf: float
+    target: tuple[float, float]
+    steps: int
+    horizon: int
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """The task's verdict on a step: ``reason`` is one of :data:`TERMINATION_REASONS`
+    ("" while running); ``contacts`` the arm links found touching the terrain."""
+
+    terminated: bool
+    truncated: bool
+    reason: str
+    is_success: bool
+    contacts: tuple[str, ...] = ()
+
+
 def joint_at_limit(q: np.ndarray, robot: RobotConfig, margin: float) -> bool:
+    """An active joint within ``margin`` (rad) of its limit."""
     lo, hi = robot.position_lower, robot.position_upper
     return any(q[i] <= lo[i] + margin or q[i] >= hi[i] - margin for i in range(4))
 

@@ -4,7 +4,7 @@ Measures, in one run on this machine:
 
 * the raw PyBullet bound: the same robot and heightfield stepped with the same 24
   substeps per control step under random velocity commands, without the soil model,
-  observation, costs or rewards (``excav_gym.bullet_sim.raw_step_bench``);
+  observation, costs or rewards (``excav_gym.bullet_bench.raw_step_bench``);
 * env steps/s in one process (``gymnasium.make``, random actions, auto-reset), measured in
   chunks interleaved with the raw bound so that both see the same machine load, after
   ``--warm-resets`` resets (the soil model caches tables per soil parameters; a long
@@ -34,7 +34,7 @@ import psutil
 from tqdm import tqdm
 
 import excav_gym
-from excav_gym.bullet_sim import raw_step_bench
+from excav_gym.bullet_bench import raw_step_bench
 
 ENV_ID = "ExcavGym/UR5Dig-v0"
 TARGETS = {

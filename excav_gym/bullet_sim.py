@@ -21,8 +21,8 @@ between the arm and the 16k-triangle heightfield would otherwise cost ~60 us per
 even without contact.
 
 Rendering uses a copy of the URDF whose visual STL meshes have their facet normals
-computed (:func:`visual_urdf`; the description's STLs carry zero normals, which the
-TinyRenderer draws black); the collision geometry is the URDF's.
+computed (:func:`excav_gym.bullet_assets.visual_urdf`); the collision geometry is the
+URDF's.
 
 Heightfield: PyBullet centres a heightfield on the midpoint of the grid in ``x``/``y``
 and on the midpoint of its minimum and maximum height in ``z``, with those extremes
@@ -41,22 +41,18 @@ payload, commands) and rebuilds a ``DIRECT`` client on unpickling.
 from __future__ import annotations
 
 import functools
-import hashlib
 import math
-import os
-import re
-import tempfile
-import time
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pybullet
 from pybullet_utils.bullet_client import BulletClient
 
+from excav_gym.bullet_assets import visual_urdf
 from excav_gym.config import ACTIVE_JOINTS, JOINT_NAMES, RobotConfig
 from excav_gym.robot_model import BUCKET_LINK, HEEL_FRAME, TIP_FRAME, urdf_path
+from excav_gym.terrain import GridSpec
 
 TIME_STEP: float = 1.0 / 240.0
 """Physics time step (s)."""
@@ -64,60 +60,6 @@ TIME_STEP: float = 1.0 / 240.0
 _FIXED_JOINT_FORCE = 500.0  # N m: the wrist_2 / wrist_3 hold (stiff, well above soil loads)
 _IGNORED_LINKS = (BUCKET_LINK, TIP_FRAME, HEEL_FRAME)
 _TERRAIN_GROUP = 1 << 5  # collision group bit of the terrain (ray tests filter on it)
-
-
-def _stl_with_normals(src: Path, folder: Path) -> Path:
-    """A copy of the binary STL ``src`` with its facet normals computed from the
-    vertices (written once into ``folder``)."""
-    data = src.read_bytes()
-    digest = hashlib.sha1(data).hexdigest()[:12]
-    dst = folder / f"{src.stem}_{digest}.stl"
-    if dst.exists():
-        return dst
-    n = int(np.frombuffer(data, dtype="<u4", count=1, offset=80)[0])
-    tri = np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
-    if len(data) != 84 + 50 * n:
-        return src  # ASCII or odd file: leave it alone
-    facets = np.frombuffer(data, dtype=tri, count=n, offset=84).copy()
-    v = facets["v"].astype(np.float64)
-    nrm = np.cross(v[:, 1] - v[:, 0], v[:, 2] - v[:, 0])
-    nrm /= np.maximum(np.linalg.norm(nrm, axis=1, keepdims=True), 1e-12)
-    facets["n"] = nrm
-    folder.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".stl.tmp")
-    with os.fdopen(fd, "wb") as f:
-        f.write(data[:84] + facets.tobytes())
-    os.replace(tmp, dst)
-    return dst
-
-
-@functools.lru_cache(maxsize=16)
-def visual_urdf(path: str) -> str:
-    """``path`` with each ``<visual>`` STL mesh replaced by a copy whose facet normals are
-    computed from its vertices (files written once, next to ``path``). The description's
-    STLs carry zero normals, which the TinyRenderer draws black; the collision geometry,
-    and so the physics, is unchanged."""
-    src = Path(path)
-    text = src.read_text()
-    folder = src.parent / "meshes"
-
-    def swap(block: re.Match) -> str:
-        def mesh(m: re.Match) -> str:
-            p = Path(m.group(1))
-            return f'filename="{_stl_with_normals(p, folder)}"' if p.is_file() else m.group(0)
-
-        return re.sub(r'filename="([^"]+\.stl)"', mesh, block.group(0))
-
-    out = re.sub(r"<visual>.*?</visual>", swap, text, flags=re.S)
-    if out == text:
-        return str(src)
-    dst = src.with_name(src.stem + "_visual.urdf")
-    if not dst.exists() or dst.read_text() != out:
-        fd, tmp = tempfile.mkstemp(dir=src.parent, suffix=".urdf.tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(out)
-        os.replace(tmp, dst)
-    return str(dst)
 
 
 @dataclass(frozen=True)
@@ -141,6 +83,13 @@ class TerrainGrid:
             raise ValueError(
                 f"terrain grid height_range={self.height_range!r} is invalid: finite (lo, hi), lo < hi"
             )
+
+    @classmethod
+    def of(cls, spec: GridSpec, height_range: tuple[float, float] | None = None) -> TerrainGrid:
+        """The heightfield grid of the terrain grid ``spec`` (height range: the default)."""
+        if height_range is None:
+            return cls(spec.shape, spec.origin, spec.resolution)
+        return cls(spec.shape, spec.origin, spec.resolution, height_range)
 
     @property
     def centre(self) -> tuple[float, float, float]:
@@ -543,38 +492,3 @@ class BulletSim:
         self.set_joint_velocities(state["command"])
         self._force = state["force"]
         self.set_bucket_payload(state["payload"])
-
-
-def raw_step_bench(
-    robot: RobotConfig | None = None,
-    grid: TerrainGrid | None = None,
-    *,
-    steps: int = 2000,
-    substeps: int = 24,
-    seed: int = 0,
-    solver_iterations: int = 20,
-    terrain_z: float = -0.05,
-) -> float:
-    """The raw PyBullet bound (control steps per second): the same robot and heightfield
-    stepped with ``substeps`` physics steps per control step under random velocity
-    commands (rad/s, within the robot's ``vmax``), with no soil model, observation or
-    cost. Joints are re-centred every 150 steps, like an episode reset."""
-    robot = robot or RobotConfig()
-    grid = grid or TerrainGrid(shape=(101, 81), origin=(0.1, -0.4), resolution=0.01)
-    sim = BulletSim(robot, grid, solver_iterations=solver_iterations)
-    try:
-        sim.set_terrain(np.full(grid.shape, terrain_z))
-        rng = np.random.default_rng(seed)
-        vmax = np.asarray(robot.vmax)
-        home = robot.full_q([0.0, -1.0, 1.7, -2.3])
-        sim.reset_joints(home)
-        start = time.perf_counter()
-        for k in range(steps):
-            if k % 150 == 0:
-                sim.reset_joints(home)
-            sim.set_joint_velocities(rng.uniform(-1.0, 1.0, 4) * vmax)
-            sim.step(substeps)
-            sim.joint_states()
-        return steps / (time.perf_counter() - start)
-    finally:
-        sim.close()

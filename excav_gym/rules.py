@@ -57,12 +57,6 @@ class DigSamples:
         return self.surface_z - self.p[:, 1]
 
 
-def forward_translations(p: np.ndarray) -> np.ndarray:
-    """Forward differences ``p[i+1] - p[i]`` padded by repeating the last: ``[m, 2]``."""
-    d = np.diff(np.asarray(p, dtype=float), axis=0)
-    return np.concatenate([d, d[-1:]], axis=0)
-
-
 def path_translations(p: np.ndarray) -> np.ndarray:
     """Translations of a sampled path ``[m, 2]``: one-sided at the ends, central inside.
 
@@ -255,8 +249,11 @@ RULES: dict[str, RuleFn] = {
 }
 """Rule name -> margin function; the single source of the eight rules."""
 
-END_RULES = ("rule1", "rule2", "rule3", "rule6", "rule7")
-"""Rules that only concern the first and/or last sample (entry and exit)."""
+ENTRY_RULES: tuple[str, ...] = ("rule1", "rule2", "rule6")
+"""Rules on the dig's first sample (the entry): on the surface, translation and heading in."""
+
+EXIT_RULES: tuple[str, ...] = ("rule1", "rule3", "rule7")
+"""Rules on the dig's last sample (the exit): on the surface, translation out, heading up."""
 
 
 def evaluate_rules(

@@ -37,14 +37,46 @@ from scipy import ndimage
 
 from excav_gym.plane import DigPlane
 
-WORKSPACE_X: tuple[float, float] = (0.1, 1.1)
-"""Default world ``x`` range of generated terrain (m): the UR5 digging workspace."""
 
-WORKSPACE_Y: tuple[float, float] = (-0.4, 0.4)
-"""Default world ``y`` range of generated terrain (m)."""
+def _node_count(lo: float, hi: float, resolution: float) -> int:
+    """Nodes covering ``[lo, hi]`` (m) at ``resolution`` (m): a range that is a whole number
+    of cells (to 1e-9 relative) ends on a node, any other is rounded up to whole cells."""
+    cells = (float(hi) - float(lo)) / resolution
+    k = round(cells)
+    return (k if abs(cells - k) <= 1e-9 * max(1.0, cells) else math.ceil(cells)) + 1
 
-DEFAULT_RESOLUTION: float = 0.01
-"""Default cell size of generated terrain (m)."""
+
+@dataclass(frozen=True)
+class GridSpec:
+    """A regular grid of terrain nodes covering world ``x_range`` x ``y_range`` (m) with
+    cell size ``resolution`` (m); node ``[0, 0]`` at ``(x_range[0], y_range[0])``."""
+
+    x_range: tuple[float, float]
+    y_range: tuple[float, float]
+    resolution: float
+
+    @property
+    def origin(self) -> tuple[float, float]:
+        """World ``(x, y)`` (m) of node ``[0, 0]``."""
+        return float(self.x_range[0]), float(self.y_range[0])
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """Node counts ``(nx, ny)`` (what the generators build on these ranges)."""
+        res = float(self.resolution)
+        return (
+            _node_count(self.x_range[0], self.x_range[1], res),
+            _node_count(self.y_range[0], self.y_range[1], res),
+        )
+
+    def kwargs(self) -> dict[str, Any]:
+        """``x_range``, ``y_range``, ``resolution`` as generator keyword arguments."""
+        return {"x_range": self.x_range, "y_range": self.y_range, "resolution": self.resolution}
+
+
+WORKSPACE: GridSpec = GridSpec(x_range=(0.1, 1.1), y_range=(-0.4, 0.4), resolution=0.01)
+"""The one terrain grid definition: the UR5 digging workspace (m). The generators' default
+grid, the environment's grid (``EnvConfig.grid_*``) and the PyBullet heightfield's."""
 
 SLOPE_X_REF: float = 0.6
 """World ``x`` (m) at which ``slope:Z:DEG`` has height ``Z`` (DESIGN section 3)."""
@@ -296,9 +328,7 @@ def _grid(
             raise ValueError(
                 f"{name}={rng!r} is invalid: it must be two finite numbers (lo, hi), hi > lo (m)"
             )
-        cells = (float(rng[1]) - float(rng[0])) / res
-        k = round(cells)
-        counts.append((k if abs(cells - k) <= 1e-9 * max(1.0, cells) else math.ceil(cells)) + 1)
+        counts.append(_node_count(rng[0], rng[1], res))
     if counts[0] * counts[1] > _MAX_NODES:
         raise ValueError(
             f"resolution={resolution!r} gives a {counts[0]} x {counts[1]} grid: at most "
@@ -321,9 +351,9 @@ def _slope_deg(name: str, deg: object) -> float:
 def flat(
     z: float,
     *,
-    x_range: tuple[float, float] = WORKSPACE_X,
-    y_range: tuple[float, float] = WORKSPACE_Y,
-    resolution: float = DEFAULT_RESOLUTION,
+    x_range: tuple[float, float] = WORKSPACE.x_range,
+    y_range: tuple[float, float] = WORKSPACE.y_range,
+    resolution: float = WORKSPACE.resolution,
 ) -> Heightmap:
     """Flat terrain at world height ``z`` (m) over ``x_range`` x ``y_range`` (m)."""
     zf = _finite_real("z", z)
@@ -336,9 +366,9 @@ def slope(
     deg: float,
     *,
     x_ref: float = SLOPE_X_REF,
-    x_range: tuple[float, float] = WORKSPACE_X,
-    y_range: tuple[float, float] = WORKSPACE_Y,
-    resolution: float = DEFAULT_RESOLUTION,
+    x_range: tuple[float, float] = WORKSPACE.x_range,
+    y_range: tuple[float, float] = WORKSPACE.y_range,
+    resolution: float = WORKSPACE.resolution,
 ) -> Heightmap:
     """Plane of height ``z`` (m) at ``x = x_ref`` rising with ``x`` by ``deg`` degrees.
 
@@ -358,9 +388,9 @@ def smooth_random(
     length_scale: float = 0.12,
     *,
     max_tilt_deg: float = 0.0,
-    x_range: tuple[float, float] = WORKSPACE_X,
-    y_range: tuple[float, float] = WORKSPACE_Y,
-    resolution: float = DEFAULT_RESOLUTION,
+    x_range: tuple[float, float] = WORKSPACE.x_range,
+    y_range: tuple[float, float] = WORKSPACE.y_range,
+    resolution: float = WORKSPACE.resolution,
 ) -> Heightmap:
     """Smooth random terrain, deterministic for a given ``seed`` and grid.
 

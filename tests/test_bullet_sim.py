@@ -8,10 +8,11 @@ import pickle
 import numpy as np
 import pytest
 
-from excav_gym.bullet_sim import BulletSim, TerrainGrid, raw_step_bench
+from excav_gym.bullet_bench import RECENTRE_EVERY, raw_step_run
+from excav_gym.bullet_sim import TIME_STEP, BulletSim, TerrainGrid
 from excav_gym.config import RobotConfig
 from excav_gym.kinematics import load_arm
-from excav_gym.terrain import slope, smooth_random
+from excav_gym.terrain import WORKSPACE, slope, smooth_random
 
 ROBOT = RobotConfig()
 ARM = load_arm(ROBOT)
@@ -136,5 +137,38 @@ def test_close_is_idempotent_and_render():
     assert closed.closed
 
 
-def test_raw_step_bench_runs():
-    assert raw_step_bench(steps=20) > 0
+def test_raw_step_run_steps_the_robot_as_commanded():
+    """The raw bound's loop really runs ``substeps`` physics steps per control step with
+    the recorded commands, re-centres the joints and holds the wrists (no timing here)."""
+    steps, substeps = RECENTRE_EVERY + 2, 24
+    run = raw_step_run(steps=steps, substeps=substeps, seed=3)
+    assert (run.steps, run.substeps) == (steps, substeps)
+    assert run.commands.shape == (steps, 4) and run.q.shape == (steps, 6)
+    vmax = np.asarray(ROBOT.vmax)
+    assert np.all(np.abs(run.commands) <= vmax) and np.all(np.ptp(run.commands, axis=0) > 0)
+    # replay the first steps on a fresh world: the same joints, and one physics step
+    # fewer per control step gives different ones
+    sim = BulletSim(ROBOT, TerrainGrid.of(WORKSPACE))
+    try:
+        sim.set_terrain(np.full(sim.grid.shape, -0.05))
+        sim.reset_joints(run.q_home)
+        for k in range(3):
+            sim.set_joint_velocities(run.commands[k])
+            sim.step(substeps)
+            np.testing.assert_allclose(sim.joint_states()[0], run.q[k], rtol=0, atol=1e-9)
+        sim.reset_joints(run.q_home)
+        sim.set_joint_velocities(run.commands[0])
+        sim.step(substeps - 1)
+        assert np.abs(sim.joint_states()[0] - run.q[0]).max() > 1e-4
+    finally:
+        sim.close()
+    # the active joints follow the commands (velocity control), the wrists stay put;
+    # every RECENTRE_EVERY steps the joints restart from home
+    dt = substeps * TIME_STEP
+    start = np.array(
+        [run.q_home if k % RECENTRE_EVERY == 0 else run.q[k - 1] for k in range(steps)]
+    )
+    rate = (run.q[:, :4] - start[:, :4]) / dt
+    assert np.median(np.abs(rate - run.commands)) < 1e-3
+    assert np.abs(rate[RECENTRE_EVERY] - run.commands[RECENTRE_EVERY]).max() < 0.05
+    np.testing.assert_allclose(run.q[:, 4:], np.broadcast_to(run.q_home[4:], (steps, 2)), atol=1e-5)

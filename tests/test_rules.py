@@ -18,11 +18,11 @@ import pytest
 
 from excav_gym.config import RuleConfig
 from excav_gym.rules import (
-    END_RULES,
+    ENTRY_RULES,
+    EXIT_RULES,
     RULES,
     DigSamples,
     evaluate_rules,
-    forward_translations,
     path_samples,
     path_translation_matrix,
     path_translations,
@@ -90,7 +90,8 @@ def assert_only(summ: dict[str, float], broken: str) -> None:
 # ------------------------------------------------------------------- registry
 def test_registry_has_exactly_the_eight_rules() -> None:
     assert tuple(RULES) == NAMES
-    assert set(END_RULES) == {"rule1", "rule2", "rule3", "rule6", "rule7"}
+    assert ENTRY_RULES == ("rule1", "rule2", "rule6")
+    assert EXIT_RULES == ("rule1", "rule3", "rule7")
     res = evaluate_rules(scoop().samples())
     assert tuple(res) == NAMES
     assert evaluate_rules(scoop().samples(), names=["rule5", "rule2"]).keys() == {"rule5", "rule2"}
@@ -124,11 +125,6 @@ def test_margin_shapes() -> None:
     for n, r in res.items():
         for d in (r.dp, r.dt, r.dh):
             assert d.shape == (len(r.g), M, 2), n
-
-
-def test_forward_translations() -> None:
-    p = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, -2.0]])
-    np.testing.assert_array_equal(forward_translations(p), [[1, 0], [0, -2], [0, -2]])
 
 
 # ------------------------------------------------------------------- the valid scoop

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 
 from excav_gym.config import RobotConfig, RuleConfig
 from excav_gym.soil import SoilRandomization
+from excav_gym.terrain import WORKSPACE
 
 PHYSICS_HZ = 240.0
 REWARD_MODES = ("dense", "sparse")
@@ -153,9 +154,9 @@ class EnvConfig:
     horizon: int = 150
     profile_points: int = 16
     profile_range: tuple[float, float] = (0.25, 0.1)
-    grid_x: tuple[float, float] = (0.1, 1.1)
-    grid_y: tuple[float, float] = (-0.4, 0.4)
-    grid_resolution: float = 0.01
+    grid_x: tuple[float, float] = WORKSPACE.x_range
+    grid_y: tuple[float, float] = WORKSPACE.y_range
+    grid_resolution: float = WORKSPACE.resolution
     height_range: tuple[float, float] = (-0.4, 0.3)
     sync_tol: float = 0.005
     min_speed: float = 1e-3

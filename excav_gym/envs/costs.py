@@ -32,13 +32,10 @@ from typing import NamedTuple
 import numpy as np
 
 from excav_gym.config import RuleConfig
-from excav_gym.rules import RULES, DigSamples
+from excav_gym.rules import ENTRY_RULES, EXIT_RULES, RULES, DigSamples
 
 RULE_NAMES: tuple[str, ...] = tuple(RULES)
 """``("rule1", ..., "rule8")``."""
-
-ENTRY_RULES = ("rule1", "rule2", "rule6")
-EXIT_RULES = ("rule1", "rule3", "rule7")
 
 
 class Sample(NamedTuple):

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import excav_gym  # noqa: F401  (registers the ids)
-from excav_gym.envs import INFO_KEYS, UR5DigEnv
+from excav_gym.envs import INFO_KEYS, TERMINATION_REASONS, UR5DigEnv
 from excav_gym.envs.plotting import plot_episode
 from excav_gym.wrappers import CostPenalty, SafetyGymnasiumAdapter
 
@@ -297,6 +297,7 @@ def test_info_keys_identical_on_reset_and_every_step(env):
         assert all(0.0 <= info[f"cost_rule{k}"] <= 1.0 for k in range(1, 9))
         assert info["kbf"] == pytest.approx(info["swept_volume"] / 4.0e-4)
         assert info["excavated_volume"] == info["held_volume"] >= 0.0
+        assert info["terminated_reason"] in TERMINATION_REASONS
 
 
 def test_reward_is_the_sum_of_its_terms(env):

@@ -43,7 +43,7 @@ TERMINATION_REASONS = (
     "time_limit",
 )
 """Every value of ``Outcome.reason`` and ``info["terminated_reason"]`` ("" while the
-episode runs), in the order :meth:`DigTask.outcome` tests them (after "")."""
+episode runs); :meth:`DigTask.outcome` is their only source."""
 
 
 @dataclass(frozen=True)

@@ -2,6 +2,7 @@
 
 Exit codes: 0 a plan satisfying every constraint was found, 3 none was found (the JSON
 is still written, with the reason), 2 a bad request (one line on stderr, no traceback).
+Only the sub-command that runs imports its machinery (``--help`` imports no planner).
 """
 
 from __future__ import annotations
@@ -9,9 +10,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from planners.methods import METHODS, get_method
+from planners.compare.cli import add_arguments as add_compare_arguments
+from planners.methods import METHODS, MethodUnavailable, get_method
 from planners.objectives import OBJECTIVES
-from planners.request import PlanRequest
 
 EXIT_OK, EXIT_BAD_REQUEST, EXIT_NOT_FOUND = 0, 2, 3
 
@@ -51,14 +52,14 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--starts", type=int, default=None, help="maximum multi-starts")
     plan.add_argument("--out", required=True, help="PLAN.json to write")
     plan.add_argument("--plot", default=None, help="draw the plan into this PNG")
-    from planners.compare import add_arguments as add_compare_arguments
-
     compare = sub.add_parser("compare", help="reproduce the paper's Table I or II")
     add_compare_arguments(compare)
     return p
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    from planners.request import PlanRequest
+
     if args.objective not in OBJECTIVES:
         raise ValueError(
             f"--objective {args.objective!r} is unknown; allowed: {', '.join(OBJECTIVES)}"
@@ -84,14 +85,21 @@ def run_plan(args: argparse.Namespace) -> int:
     return EXIT_OK if result.success else EXIT_NOT_FOUND
 
 
+def run_compare(args: argparse.Namespace) -> int:
+    from planners.compare.cli import run_from_args
+
+    return run_from_args(args)
+
+
+COMMANDS = {"plan": run_plan, "compare": run_compare}
+"""Sub-command -> its runner."""
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
-        if args.command == "compare":
-            from planners.compare import run_from_args
-
-            return run_from_args(args)
-        return run_plan(args)
-    except (ValueError, OSError) as err:  # bad request or unwritable --out/--plot
+        return COMMANDS[args.command](args)
+    except (ValueError, OSError, MethodUnavailable) as err:
+        # bad request, unwritable --out/--plot, or a method whose dependency is missing
         sys.stderr.write(f"error: {err}\n")
         return EXIT_BAD_REQUEST

@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from planners.problem import Layout, Setting
+from planners.problem.layout import Layout
+from planners.problem.setting import Setting
 
 
 def _arc_waypoints(

@@ -26,7 +26,7 @@ ACTIVE = ((1, "boom (shoulder_lift)"), (2, "stick (elbow)"), (3, "bucket (wrist_
 
 def _plane(req: PlanRequest) -> DigPlane:
     """The digging plane of the request (the planner's own, or a plain radial fallback)."""
-    from planners.one_stage import make_setting
+    from planners.problem.setting import make_setting
 
     try:
         return make_setting(req).plane

@@ -88,9 +88,8 @@ def test_expert_plans_with_a_rule5_margin(dig_env):
     assert dataclasses.replace(tight, push_tol=rules.push_tol) == rules  # nothing else
     # a plan for the tightened rules keeps the margin on the dense check; a default plan does not
     from excav_gym.terrain import parse_spec
-    from planners.check import check_samples
-    from planners.one_stage import check_setting, make_setting
     from planners.one_stage import plan as one_stage_plan
+    from planners.problem import check_samples, check_setting, make_setting
     from planners.request import PlanRequest
 
     def rule5_at(res, req, push_tol):

@@ -8,12 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from planners import one_stage
 from planners.baselines import three_phase, two_stage
 from planners.baselines.geometry import RestToRestPath, batch_ik
-from planners.check import LIMIT_RTOL
 from planners.initial import initial_guess
-from planners.problem import Layout
+from planners.problem import LIMIT_RTOL, Layout, make_setting
+from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import STATUSES
 from planners.spline import MixedSpline
@@ -25,7 +24,7 @@ def _req(x=0.8, z=0.0, k=2.0, objective="length", **kw):
 
 @pytest.fixture(scope="module")
 def setting():
-    return one_stage.make_setting(_req())
+    return make_setting(_req())
 
 
 # ----------------------------------------------------------------------------- geometry
@@ -140,10 +139,10 @@ def test_three_phase_grid_rejects_bad_values():
 @pytest.fixture(scope="module")
 def stage1():
     req = _req(0.6, 0.0, 1.0, objective="time", dt_init=2.0, n_starts=1)
-    s = one_stage.make_setting(req)
+    s = make_setting(req)
     layout = Layout(req.n_segments)
     x0 = initial_guess(s, layout, np.random.default_rng(1), 2.0)
-    x, *_ = one_stage.optimise(req, s, layout, x0, req.per_segment, fixed_dt=True, objective="none")
+    x, *_ = optimise(req, s, layout, x0, req.per_segment, fixed_dt=True, objective="none")
     q, dt = layout.split(x)
     assert np.allclose(dt, 2.0)  # stage 1 keeps the intervals
     return req, s, MixedSpline(q, dt)

@@ -14,11 +14,19 @@ import pytest
 from excav_gym.config import JOINT_NAMES, RobotConfig
 from excav_gym.kinematics import load_kinematics
 from excav_gym.rules import RULES, evaluate_rules, path_samples, rule_summary
-from planners.check import LIMIT_RTOL, RULE_TOL
 from planners.initial import initial_guess
 from planners.objectives import OBJECTIVES
-from planners.one_stage import make_setting, plan
-from planners.problem import Layout, Problem
+from planners.one_stage import plan
+from planners.problem import (
+    CONSTRAINTS,
+    LIMIT_RTOL,
+    RULE_TOL,
+    DenseSamples,
+    Layout,
+    Problem,
+    check_setting,
+    make_setting,
+)
 from planners.request import PlanRequest
 from planners.result import STATUSES, PlanResult
 
@@ -105,13 +113,13 @@ def test_inequality_jacobian_matches_finite_differences(spec, start_x, seed):
     assert np.mean(rel < 1e-4) >= 0.95, np.sort(rel)[-10:]
     assert np.max(rel) < 1e-2, (int(np.argmax(rel)), float(np.max(rel)))
 
-    # group by group: the smooth groups (KS aggregates, start) must match everywhere
-    parts = prob.evaluate(x).constraints()
+    # constraint by constraint: the smooth ones (KS aggregates, start) match everywhere
+    parts = prob.rows(x)
     off = 0
     for name, (cg, _) in parts.items():
         rows = rel[off : off + len(cg)]
         off += len(cg)
-        if name in ("start", "limits", "clearance"):
+        if name in ("start", "velocity", "acceleration", "clearance"):
             assert np.all(rows < 1e-4), (name, rows)
     assert off == c.size
 
@@ -129,6 +137,43 @@ def test_objective_gradient_matches_finite_differences(objective, spec, start_x,
     assert np.isfinite(f) and g.shape == (layout.nx,)
     fd = _fd_jacobian(f_of, x)
     np.testing.assert_allclose(g, fd, rtol=1e-4, atol=1e-7 * max(1.0, np.abs(fd).max()))
+
+
+# ------------------------------------------------------------------ constraint objects
+def test_constraints_are_the_dense_checks_keys_in_order():
+    names = [c.name for c in CONSTRAINTS]
+    assert names == [*RULES, "kbf", "start", "velocity", "acceleration", "positions", "clearance"]
+    assert [c.name for c in CONSTRAINTS if not c.in_optimizer] == ["positions"]  # variable bounds
+    assert {c.name: c.tol for c in CONSTRAINTS if c.tol != RULE_TOL} == {
+        "velocity": LIMIT_RTOL, "acceleration": LIMIT_RTOL}
+
+
+def test_check_setting_removes_every_optimizer_margin():
+    req, setting, _, _ = _setup("flat:0", 0.6, 0)
+    assert setting.rules != req.rules and setting.kbf_margin > 0 and setting.limit_margin < 1
+    chk = check_setting(setting, req)
+    assert chk.rules == req.rules and chk.kbf_margin == 0.0 and chk.limit_margin == 1.0
+
+
+@pytest.mark.parametrize("spec,start_x,seed", JAC_CASES[:3])
+def test_one_margin_function_serves_optimizer_and_dense_check(spec, start_x, seed):
+    """On the same samples, the optimizer's view (with d/dx) and the dense check's view
+    give each constraint the same natural margins; the optimizer's are those, scaled."""
+    req, setting, layout, x = _setup(spec, start_x, seed)
+    checker = check_setting(setting, req)
+    ev = Problem(layout, checker, 5).evaluate(x)
+    dense = DenseSamples(checker, ev.q, ev.joints(1)[0], ev.joints(2)[0])
+    scale = {"start": 100.0, "clearance": 10.0}
+    for c in CONSTRAINTS:
+        a, b = c.margins(ev, checker), c.margins(dense, checker)
+        np.testing.assert_allclose(a.value, b.value, rtol=1e-9, atol=1e-12, err_msg=c.name)
+        assert b.jac is None and a.jac.shape == (a.value.size, layout.nx), c.name
+        sc = c.margins(ev, checker, scaled=True)
+        f = scale.get(c.name, 1.0)
+        np.testing.assert_allclose(sc.value, f * a.value, rtol=1e-12, atol=1e-12, err_msg=c.name)
+        np.testing.assert_allclose(sc.jac, f * a.jac, rtol=1e-12, atol=1e-12, err_msg=c.name)
+        v = c.violation(dense, checker)
+        assert v == max(0.0, -float(np.min(b.value))) and v >= 0.0
 
 
 def test_initial_guess_is_seeded():

@@ -129,3 +129,108 @@ def test_infeasible_request_exits_3_and_writes_the_reason(tmp_path):
     assert any(n in msg for n in names), msg
     assert d["request"]["kbf"] == [40.0, 41.0]
     assert d["joint_names"] == list(JOINT_NAMES)
+
+
+# ------------------------------------------------------------------ registry and imports
+def test_method_registry_is_one_lazy_table():
+    from planners.methods import METHODS, get_method
+
+    assert list(METHODS) == ["one-stage", "two-stage", "three-phase"]
+    assert METHODS["two-stage"].requires == ("toppra",)
+    assert get_method("three-phase").__module__ == "planners.baselines.three_phase"
+    with pytest.raises(ValueError, match="unknown; allowed: one-stage, three-phase, two-stage"):
+        get_method("four-phase")
+
+
+def test_missing_optional_dependency_names_method_and_package(monkeypatch, tmp_path, capsys):
+    from planners.cli import main
+    from planners.methods import MethodUnavailable, get_method
+
+    monkeypatch.setitem(sys.modules, "toppra", None)  # "import toppra" now fails
+    monkeypatch.delitem(sys.modules, "planners.baselines.two_stage", raising=False)
+    with pytest.raises(MethodUnavailable, match="method 'two-stage' needs the optional package "
+                                                "'toppra'"):
+        get_method("two-stage")
+    rc = main(["plan", *GOOD, "--method", "two-stage", "--out", str(tmp_path / "p.json")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and "'toppra'" in err and "two-stage" in err, err
+    assert get_method("one-stage").__module__ == "planners.one_stage"  # the others still load
+
+
+def test_help_imports_no_planner_machinery():
+    code = (
+        "import sys, planners.cli as c; c.build_parser().format_help(); "
+        "print(' '.join(sorted(sys.modules)))"
+    )
+    p = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                       timeout=120)
+    assert p.returncode == 0, p.stderr
+    loaded = set(p.stdout.split())
+    heavy = {"scipy", "toppra", "matplotlib", "excav_gym", "planners.one_stage",
+             "planners.problem", "planners.baselines", "planners.compare.run"}
+    assert not heavy & loaded, heavy & loaded
+
+
+def _module_imports(path: Path, name: str) -> set[str]:
+    """Modules of ``planners`` that ``path`` (module ``name``) imports when it is executed
+    (top level only, ``TYPE_CHECKING`` blocks skipped), with every package on the way."""
+    import ast
+
+    out: set[str] = set()
+    direct: set[str] = set()
+
+    def add(dotted: str) -> None:
+        parts = dotted.split(".")
+        out.update(".".join(parts[: i + 1]) for i in range(len(parts)))
+        direct.add(dotted)
+
+    def visit(stmts) -> None:
+        for st in stmts:
+            if isinstance(st, ast.If) and "TYPE_CHECKING" in ast.unparse(st.test):
+                continue
+            if isinstance(st, ast.Import):
+                for a in st.names:
+                    add(a.name)
+            elif isinstance(st, ast.ImportFrom) and st.module and st.level == 0:
+                add(st.module)
+                for a in st.names:
+                    sub = f"{st.module}.{a.name}"
+                    if (ROOT / Path(*sub.split("."))).with_suffix(".py").exists() or (
+                        ROOT / Path(*sub.split(".")) / "__init__.py"
+                    ).exists():
+                        add(sub)
+            elif isinstance(st, ast.If | ast.Try):
+                visit(st.body)
+                visit(getattr(st, "orelse", []))
+                for h in getattr(st, "handlers", []):
+                    visit(h.body)
+
+    visit(ast.parse(path.read_text()).body)
+    # a module's own packages are initialised (and in sys.modules) before it runs: only a
+    # direct "from <own package> import x" needs one of them finished
+    parents = {".".join(name.split(".")[:i]) for i in range(1, name.count(".") + 1)}
+    out = (out - parents) | (direct & parents)
+    return {m for m in out if m.startswith("planners") and m != name}
+
+
+def test_planners_has_no_import_cycle():
+    graph = {}
+    for f in (ROOT / "planners").rglob("*.py"):
+        rel = f.relative_to(ROOT).with_suffix("")
+        name = ".".join(rel.parts[:-1] if rel.name == "__init__" else rel.parts)
+        graph[name] = _module_imports(f, name)
+    state: dict[str, int] = {}
+
+    def walk(m: str, stack: list[str]) -> None:
+        state[m] = 1
+        for d in sorted(graph.get(m, ())):
+            assert state.get(d) != 1, "import cycle: " + " -> ".join([*stack, m, d])
+            if d not in state:
+                walk(d, [*stack, m])
+        state[m] = 2
+
+    for m in sorted(graph):
+        if m not in state:
+            walk(m, [])
+    assert "planners.problem" in graph["planners.one_stage"]
+    assert "planners.one_stage" not in set().union(*(graph[m] for m in graph if "baselines" in m))

@@ -26,12 +26,6 @@ FK_TOL = 1e-9
 """A batched IK solution counts only if forward kinematics reproduces the target this well (m, rad)."""
 
 
-def _rot_xz(v: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Rotate ``(x, z)`` pairs ``v [..., 2]`` about ``+y`` by ``theta [...]`` (the arm's convention)."""
-    c, s = np.cos(theta), np.sin(theta)
-    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
-
-
 def batch_ik(
     arm: PlanarArm, rz: np.ndarray, heading: np.ndarray, swing: float
 ) -> tuple[np.ndarray, np.ndarray]:

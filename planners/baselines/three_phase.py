@@ -27,7 +27,7 @@ close to the constant joint speed that minimises the paper's length measure for 
 path, so the baseline is timed in its own favour.
 
 :func:`plan` searches a grid over ``(l_p, alpha_p, l_d, r)`` exhaustively for the plan with
-the smallest joint length (the paper's Eq., :attr:`planners.check.DenseCheck.joint_length`)
+the smallest joint length (the paper's Eq., :attr:`planners.problem.DenseCheck.joint_length`)
 that passes the same dense check as every other method. The drag lengths of the grid are
 spread over the interval that gives a fill factor inside the requested range (the swept
 volume is affine in ``l_d`` on a plane surface), so no grid point is wasted on a
@@ -47,9 +47,16 @@ import numpy as np
 from excav_gym.config import RuleConfig
 from excav_gym.swept_volume import swept_volume
 from planners.baselines.geometry import RestToRestPath, batch_ik
-from planners.check import DENSE_SAMPLES, DenseCheck
-from planners.one_stage import check_setting, dense_check, make_setting, result_from
-from planners.problem import Setting
+from planners.problem import (
+    DENSE_SAMPLES,
+    DenseCheck,
+    Setting,
+    check_setting,
+    dense_check,
+    make_setting,
+    no_trajectory,
+    result_from,
+)
 from planners.request import PlanRequest
 from planners.result import PlanResult
 from planners.trajectory import full_joint_sampler
@@ -388,16 +395,7 @@ def plan(req: PlanRequest, grid: ThreePhaseGrid | None = None) -> PlanResult:
         msg = (f"no reachable three-phase path with K_bf in {list(req.kbf)} on the grid "
                f"({len(params)} in the K_bf band, {n_reach} reachable)")
     if chosen is None:
-        from excav_gym.robot_model import urdf_path
-        from planners.one_stage import request_summary
-
-        return PlanResult(
-            status=status, message=msg, method=METHOD, objective=req.objective,
-            request=request_summary(req),
-            bucket={"width": req.robot.bucket.width, "volume": req.robot.bucket.volume},
-            urdf=urdf_path(req.robot.bucket), knots_t=np.zeros(0), knots_q=np.zeros((0, 6)),
-            solve_time_s=elapsed, extra=extra,
-        )
+        return no_trajectory(req, METHOD, status, msg, elapsed, extra)
     extra["params"] = chosen.params.as_dict()
     path = chosen.path
     knots_t = path.knots_t

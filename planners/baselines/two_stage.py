@@ -1,7 +1,7 @@
 """The two-stage time-optimal baseline: a feasible path first, then its time-optimal timing.
 
 Stage 1 finds a path that meets every task constraint with no objective: the one-stage
-machinery (:func:`planners.one_stage.optimise`) with the intervals frozen at their
+solver (:func:`planners.problem.solve.optimise`) with the intervals frozen at their
 initial values (``dt_init``, 2 s in the paper's experiment) and ``objective="none"``.
 
 Stage 2 computes the time-optimal parameterisation of exactly that geometric path under
@@ -30,23 +30,22 @@ import toppra.algorithm
 import toppra.constraint
 from toppra.interpolator import AbstractGeometricPath
 
-from excav_gym.robot_model import urdf_path
-from planners.check import DenseCheck
 from planners.initial import initial_guess
-from planners.one_stage import (
+from planners.problem import (
+    DenseCheck,
+    Layout,
+    Setting,
     check_setting,
     dense_check,
     make_setting,
-    optimise,
-    request_summary,
+    no_trajectory,
     result_from,
-    spline_sampler,
 )
-from planners.problem import Layout, Setting
+from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import PlanResult
 from planners.spline import MixedSpline
-from planners.trajectory import full_joint_sampler
+from planners.trajectory import full_joint_sampler, spline_sampler
 
 METHOD = "two-stage"
 STAGE1_DT = 2.0
@@ -218,7 +217,7 @@ class StageResult:
 def _stage1_check(req: PlanRequest, setting: Setting, x: np.ndarray) -> DenseCheck:
     layout = Layout(req.n_segments)
     q, dt = layout.split(x)
-    spline, sampler = spline_sampler(setting, req.robot, q, dt)
+    spline, sampler = spline_sampler(setting.swing, req.robot, q, dt)
     return dense_check(check_setting(setting, req), sampler, spline.duration)[0]
 
 
@@ -335,13 +334,8 @@ def plan(req: PlanRequest) -> PlanResult:
         else:
             msg = f"no feasible plan in {len(results)} starts: {results[-1].message}"
     if best is None or best.retimed is None:
-        return PlanResult(
-            status=status, message=msg, method=METHOD, objective=req.objective,
-            request=request_summary(req),
-            bucket={"width": req.robot.bucket.width, "volume": req.robot.bucket.volume},
-            urdf=urdf_path(req.robot.bucket), knots_t=np.zeros(0), knots_q=np.zeros((0, 6)),
-            solve_time_s=elapsed, iterations=sum(r.iterations for r in results), extra=extra,
-        )
+        return no_trajectory(req, METHOD, status, msg, elapsed, extra,
+                             iterations=sum(r.iterations for r in results))
     rt = best.retimed
     extra.update({"stage1_duration": rt.spline.duration, "toppra_gridpoints": int(len(rt.grid))})
     knots_t = rt.time_of(rt.spline.knots)

@@ -1,0 +1,240 @@
+"""Every constraint of the planning problem, written once as a margin function.
+
+A :class:`Constraint` has one margin function, ``margins(samples, setting, scaled)``:
+margins ``c >= 0`` (satisfied) of the samples and, when the samples carry derivatives
+(:class:`~planners.problem.samples.Evaluation`), their Jacobian ``dc/dx`` -- like the
+constraint objects of toppra, which expose their parameters along a path. Both users
+call that function:
+
+* the optimizer, through :meth:`Constraint.rows`: the margins scaled to O(1) for SLSQP
+  (``scaled=True``), long groups aggregated by a smooth minimum (:func:`ks_min`), on the
+  optimizer's samples and its :func:`~planners.problem.setting.make_setting` margins;
+* the dense check, through :meth:`Constraint.violation`: ``max(0, -min(c))`` in natural
+  units on the dense samples, with the margins of
+  :func:`~planners.problem.setting.check_setting` (none).
+
+The eight rules are :data:`excav_gym.rules.RULES` (margins ``g <= 0`` with Jacobians with
+respect to the sampled tip, translation and heading); here ``c = -g``. :data:`CONSTRAINTS`
+lists every constraint in the order of the optimizer's rows and of the dense check's
+violations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from excav_gym.rules import RULES
+from planners.problem.layout import NJ
+from planners.problem.samples import Samples
+from planners.problem.setting import Setting
+
+RULE_TOL = 1e-6
+"""Dense-check tolerance on a violation in natural units (rules, K_bf, m, rad)."""
+LIMIT_RTOL = 1e-3
+"""Dense-check tolerance on a joint velocity or acceleration, relative to the limit."""
+
+KS_RHO = 60.0
+"""Sharpness of the Kreisselmeier-Steinhauser aggregation of long constraint groups."""
+
+
+def ks_min(c: np.ndarray, jac: np.ndarray, rho: float = KS_RHO) -> tuple[np.ndarray, np.ndarray]:
+    """Smooth lower bound of ``min(c)`` (KS function) and its gradient: ``[1]``, ``[1, nx]``.
+
+    ``ks <= min(c)``, so ``ks >= 0`` implies every ``c_i >= 0``.
+    """
+    cmin = float(np.min(c))
+    e = np.exp(-rho * (c - cmin))
+    s = float(e.sum())
+    val = cmin - np.log(s) / rho
+    w = e / s
+    return np.array([val]), (w @ jac)[None, :]
+
+
+@dataclass(frozen=True)
+class Margins:
+    """Margins ``value [k]`` (>= 0 satisfied) and ``jac [k, nx]`` (``None`` without derivatives)."""
+
+    value: np.ndarray
+    jac: np.ndarray | None = None
+
+
+class Constraint:
+    """One constraint: a margin function shared by the optimizer and the dense check.
+
+    ``name``: its key in the dense check's violations; ``tol``: the violation the dense
+    check tolerates; ``in_optimizer``: False where the optimizer enforces it otherwise
+    (variable bounds).
+    """
+
+    name: str
+    tol: float = RULE_TOL
+    in_optimizer: bool = True
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        """Margins ``c >= 0`` in natural units, or in the optimizer's units if ``scaled``."""
+        raise NotImplementedError
+
+    def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
+        """The optimizer's rows ``c(x) >= 0`` and ``dc/dx`` (scaled margins)."""
+        m = self.margins(s, setting, scaled=True)
+        return m.value, m.jac
+
+    def violation(self, s: Samples, setting: Setting) -> float:
+        """The dense check's violation ``max(0, -min(c))`` (natural units; 0: satisfied)."""
+        c = self.margins(s, setting).value
+        return float(max(0.0, -np.min(c))) if c.size else 0.0
+
+
+class Rule(Constraint):
+    """One of the eight excavation rules: ``c = -g`` of :data:`excav_gym.rules.RULES`."""
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self.fn = RULES[name]
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        r = self.fn(s.dig, setting.rules, s.jac)
+        if not s.jac:
+            return Margins(-r.g)
+        px, tx, hx = s.dig_jacobians
+        k = len(r.g)
+        j = -(r.dp.reshape(k, -1) @ px + r.dt.reshape(k, -1) @ tx + r.dh.reshape(k, -1) @ hx)
+        return Margins(-r.g, j)
+
+
+class FillFactor(Constraint):
+    """``K_bf`` of the swept volume inside the band, shrunk by ``setting.kbf_margin``:
+    ``c = [K - lo, hi - K]`` (dimensionless)."""
+
+    name = "kbf"
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        k, kx = s.fill_factor
+        lo, hi = setting.kbf
+        mlo = lo + setting.kbf_margin * max(hi - lo, 0.05 * lo)
+        mhi = hi - setting.kbf_margin * max(hi - lo, 0.05 * lo)
+        if mhi < mlo:
+            mlo = mhi = 0.5 * (lo + hi)
+        return Margins(np.array([k - mlo, mhi - k]), None if kx is None else np.stack([kx, -kx]))
+
+
+class EntryPoint(Constraint):
+    """The first tip abscissa within ``start_tol`` of the entry point:
+    ``c = [tol - e, tol + e]`` with ``e = r_0 - r_start`` (m; scaled: cm)."""
+
+    name = "start"
+    unit = 0.01
+    """Optimizer unit (m)."""
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        u = self.unit if scaled else 1.0
+        p, p_x = s.tip
+        e = (p[0, 0] - setting.r_start) / u
+        tol = setting.start_tol / u
+        jac = None if p_x is None else np.stack([-p_x[0, 0] / u, p_x[0, 0] / u])
+        return Margins(np.array([tol - e, tol + e]), jac)
+
+
+class JointRate(Constraint):
+    """Joint velocities (``order`` 1) or accelerations (2) within the caps scaled by
+    ``setting.limit_margin``: ``c = 1 -+ v / cap`` (relative, per sign, joint and sample).
+
+    The optimizer's rows: one smooth minimum (:func:`ks_min`) per sign, joint and sample
+    group (``setting.aggregate_limits``).
+    """
+
+    tol = LIMIT_RTOL
+
+    def __init__(self, name: str, order: int) -> None:
+        self.name = name
+        self.order = order
+
+    def _cap(self, setting: Setting) -> float:
+        return (setting.vmax if self.order == 1 else setting.amax) * setting.limit_margin
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        val, der = s.joints(self.order)
+        cap = self._cap(setting)
+        c = np.stack([(1 - sign * val / cap).T for sign in (1.0, -1.0)])  # [2, 3, m]
+        if der is None:
+            return Margins(c.ravel())
+        j = np.stack([(-sign * der / cap).transpose(1, 0, 2) for sign in (1.0, -1.0)])
+        return Margins(c.ravel(), j.reshape(-1, der.shape[-1]))
+
+    def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
+        m = self.margins(s, setting, scaled=True)
+        c = m.value.reshape(2, NJ, -1)
+        j = m.jac.reshape(2, NJ, c.shape[-1], -1)
+        groups = s.limit_groups()
+        cs, js = [], []
+        for sign in range(2):
+            for jn in range(NJ):
+                for rows in groups:
+                    ck, jk = ks_min(c[sign, jn, rows], j[sign, jn, rows])
+                    cs.append(ck)
+                    js.append(jk)
+        return np.concatenate(cs), np.concatenate(js)
+
+
+class JointPositions(Constraint):
+    """Boom, stick and bucket within their limits: ``c = [q - lower, upper - q]`` (rad).
+
+    The optimizer bounds the waypoints instead (the spline stays close to them).
+    """
+
+    name = "positions"
+    in_optimizer = False
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        q, q_x = s.joints(0)
+        c = np.concatenate([(q - setting.q_lower).ravel(), (setting.q_upper - q).ravel()])
+        jac = None if q_x is None else np.concatenate(
+            [q_x.reshape(-1, q_x.shape[-1]), -q_x.reshape(-1, q_x.shape[-1])]
+        )
+        return Margins(c, jac)
+
+
+class Clearance(Constraint):
+    """Every arm point above the terrain by its radius: ``c = z - H(r) - radius``
+    (m; scaled: dm). The optimizer's rows: one smooth minimum per point."""
+
+    name = "clearance"
+    scale = 10.0
+    """Optimizer units per m."""
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        f = self.scale if scaled else 1.0
+        p, z, slope, p_q = s.arm_points  # [P, m, 2], [P, m], [P, m], [P, m, 2, 3]
+        radius = np.array([pt.radius for pt in setting.arm.points])[:, None]
+        gap = f * (p[..., 1] - z - radius)  # [P, m]
+        if p_q is None:
+            return Margins(gap.ravel())
+        # d gap / dq (boom, stick, bucket), then through the spline weights
+        dgap_dq = f * (p_q[..., 1, :] - slope[..., None] * p_q[..., 0, :])  # [P, m, 3]
+        dgap_dx = np.einsum("pmc,mcx->pmx", dgap_dq, s.q_x)
+        return Margins(gap.ravel(), dgap_dx.reshape(-1, dgap_dx.shape[-1]))
+
+    def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
+        m = self.margins(s, setting, scaled=True)
+        n_pts = len(setting.arm.points)
+        gap = m.value.reshape(n_pts, -1)
+        jac = m.jac.reshape(n_pts, gap.shape[1], -1)
+        cs, js = zip(*(ks_min(gap[i], jac[i]) for i in range(n_pts)), strict=True)
+        return np.concatenate(cs), np.concatenate(js)
+
+
+CONSTRAINTS: tuple[Constraint, ...] = (
+    *(Rule(name) for name in RULES),
+    FillFactor(),
+    EntryPoint(),
+    JointRate("velocity", 1),
+    JointRate("acceleration", 2),
+    JointPositions(),
+    Clearance(),
+)
+"""Every constraint, in the order of the optimizer's rows and the dense check's keys."""
+
+TOLERANCES: dict[str, float] = {c.name: c.tol for c in CONSTRAINTS}
+"""Dense-check tolerance per constraint name."""

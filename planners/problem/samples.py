@@ -1,0 +1,243 @@
+"""Where a trajectory is sampled, and the sampled quantities the constraints read.
+
+Two views expose the same quantities (the :class:`Samples` protocol) so that every
+constraint of :mod:`planners.problem.constraints` is written once:
+
+* :class:`Evaluation`: the optimizer's samples at fixed fractions of each segment of the
+  mixed spline of a decision vector ``x``, with exact derivatives ``d/dx`` (chain rule
+  through the spline weights and the closed-form planar arm);
+* :class:`DenseSamples`: plain joint samples ``q, qd, qdd`` of any trajectory (the dense
+  check of every method), without derivatives.
+
+Frames: in-plane ``(r, z)`` (m) of the digging plane, ``r`` away from the robot; joints in
+rad, rates per s. ``m`` samples, ``P`` arm points, ``nx`` decision entries.
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Protocol
+
+import numpy as np
+
+from excav_gym.rules import DigSamples, path_samples, path_translation_matrix, path_translations
+from excav_gym.swept_volume import swept_volume
+from planners.problem.layout import NJ, Layout
+from planners.problem.setting import Setting
+from planners.spline import fractions_uniform, spline_weights_at_fractions
+
+END_TAU = 0.02
+"""Fraction of the first/last segment of the extra optimizer samples next to both ends."""
+
+DENSE_SAMPLES = 241
+"""Uniform time samples of the dense check (the paper's length measure uses them too)."""
+
+
+def optimizer_fractions(n: int, per_segment: int) -> tuple[np.ndarray, np.ndarray]:
+    """Segments ``seg [m]`` and fractions ``tau [m]`` of the optimizer's samples.
+
+    ``per_segment`` uniform samples per segment, plus one right after the start and one
+    right before the end, so the entry and exit translations (rules 2, 3) are the
+    near-limit directions a dense check sees.
+    """
+    seg, tau = fractions_uniform(n, per_segment)
+    seg = np.concatenate([seg[:1], [0], seg[1:-1], [n - 1], seg[-1:]])
+    tau = np.concatenate([tau[:1], [END_TAU], tau[1:-1], [1.0 - END_TAU], tau[-1:]])
+    return seg, tau
+
+
+def dense_times(duration: float) -> np.ndarray:
+    """The dense check's :data:`DENSE_SAMPLES` uniform times over ``[0, duration]`` (s)."""
+    return np.linspace(0.0, duration, DENSE_SAMPLES)
+
+
+class Samples(Protocol):
+    """What a constraint reads; ``None`` in place of every derivative without ``jac``."""
+
+    jac: bool
+    """Whether the derivatives with respect to the decision vector are available."""
+
+    @property
+    def dig(self) -> DigSamples:
+        """Tip path, translations, headings and the surface under the tip."""
+
+    @property
+    def dig_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``d p / dx``, ``d t / dx``, ``d h / dx`` of :attr:`dig`, each ``[m * 2, nx]``."""
+
+    @property
+    def tip(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """Tip ``(r, z) [m, 2]`` (m) and ``d/dx [m, 2, nx]``."""
+
+    @property
+    def fill_factor(self) -> tuple[float, np.ndarray | None]:
+        """Bucket fill factor of the swept volume and ``d/dx [nx]``."""
+
+    @property
+    def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """Arm points ``(r, z) [P, m, 2]``, surface ``z [P, m]`` and slope ``[P, m]`` under
+        them, and ``d (r, z) / d q [P, m, 2, 3]`` (boom, stick, bucket)."""
+
+    @property
+    def q_x(self) -> np.ndarray | None:
+        """``d q / dx [m, 3, nx]``."""
+
+    def joints(self, order: int) -> tuple[np.ndarray, np.ndarray | None]:
+        """Joint positions (0), velocities (1) or accelerations (2) ``[m, 3]`` and ``d/dx``."""
+
+    def limit_groups(self) -> list[np.ndarray]:
+        """Sample groups whose joint-limit margins make one optimizer row each."""
+
+
+def linear_jac(w: np.ndarray, dw: np.ndarray, q: np.ndarray, layout: Layout) -> np.ndarray:
+    """d(W @ Q)/dx ``[k, 3, nx]`` for weights ``w [k, n+1]`` and ``dw [n, k, n+1]``."""
+    k = w.shape[0]
+    out = np.zeros((k, NJ, layout.nx))
+    for c in range(NJ):
+        out[:, c, c : layout.n_q : NJ] = w
+    out[:, :, layout.dt_slice] = np.einsum("lkj,jc->kcl", dw, q)
+    return out
+
+
+class Evaluation:
+    """The optimizer's samples of decision vector ``x``, with exact derivatives (lazy).
+
+    ``seg``/``tau``: sample segments and fractions (:func:`optimizer_fractions`).
+    ``Q [n+1, 3]``, ``dt [n]``: the split ``x``; ``w``: spline weights at the samples;
+    ``q [m, 3]`` and ``q_x [m, 3, nx]``: sampled joints and their derivatives.
+    """
+
+    jac = True
+
+    def __init__(self, x: np.ndarray, layout: Layout, setting: Setting, seg, tau) -> None:
+        self.x = np.asarray(x, dtype=float)
+        self.layout = layout
+        self.s = setting
+        self.Q, self.dt = layout.split(self.x)
+        self.w = spline_weights_at_fractions(self.dt, seg, tau, derivatives=True)
+        self.q = self.w.pos @ self.Q  # [m, 3]
+        self.q_x = linear_jac(self.w.pos, self.w.dpos, self.Q, layout)
+        self.q4 = np.concatenate([np.full((len(self.q), 1), setting.swing), self.q], axis=1)
+
+    @property
+    def m(self) -> int:
+        return len(self.q)
+
+    @cached_property
+    def tip(self) -> tuple[np.ndarray, np.ndarray]:
+        p, j = self.s.arm.point_rz_jacobian(self.q4, self.s.arm.tip)
+        return p, np.einsum("mab,mbx->max", j[:, :, 1:], self.q_x)
+
+    @cached_property
+    def heading(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit heading ``[m, 2]`` and its derivative ``[m, 2, nx]``."""
+        ang = self.s.arm.heading_angle(self.q4)
+        h = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        ang_x = -self.q_x.sum(axis=1)  # [m, nx]
+        perp = np.stack([-h[:, 1], h[:, 0]], axis=-1)
+        return h, perp[:, :, None] * ang_x[:, None, :]
+
+    @cached_property
+    def surface(self) -> tuple[np.ndarray, np.ndarray]:
+        """Terrain height and slope ``dH/dr`` under the tip, each ``[m]``."""
+        return self.s.terrain.profile(self.s.plane, self.tip[0][:, 0])
+
+    @cached_property
+    def dig(self) -> DigSamples:
+        p = self.tip[0]
+        z, slope = self.surface
+        return DigSamples(p, path_translations(p), self.heading[0], z, slope)
+
+    @cached_property
+    def dig_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        p_x = self.tip[1]
+        t_x = np.einsum("ij,jcx->icx", path_translation_matrix(self.m), p_x)
+        nx = self.layout.nx
+        return p_x.reshape(-1, nx), t_x.reshape(-1, nx), self.heading[1].reshape(-1, nx)
+
+    @cached_property
+    def fill_factor(self) -> tuple[float, np.ndarray]:
+        p, p_x = self.tip
+        tips = self.s.plane.to_world(p)
+        sv = swept_volume(
+            tips, self.s.plane.normal, self.s.terrain, self.s.bucket_width, self.s.n_slices, True
+        )
+        d = self.s.plane.direction
+        g_rz = np.stack([sv.grad[:, 0] * d[0] + sv.grad[:, 1] * d[1], sv.grad[:, 2]], axis=-1)
+        k = sv.volume / self.s.bucket_volume
+        return k, np.einsum("mc,mcx->x", g_rz, p_x) / self.s.bucket_volume
+
+    @cached_property
+    def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        p, jac = self.s.arm.points_rz_jacobian(self.q4, self.s.arm.points)  # [P,m,2], [P,m,2,4]
+        z, slope = self.s.terrain.profile(self.s.plane, p[..., 0])
+        return p, z, slope, jac[..., 1:]
+
+    def joints(self, order: int) -> tuple[np.ndarray, np.ndarray]:
+        if order == 0:
+            return self.q, self.q_x
+        w = self.w
+        val, dval = ((w.vel, w.dvel), (w.acc, w.dacc))[order - 1]
+        return val @ self.Q, linear_jac(val, dval, self.Q, self.layout)
+
+    def limit_groups(self) -> list[np.ndarray]:
+        mode = self.s.aggregate_limits
+        if mode == "all":
+            return [np.arange(self.m)]
+        if mode == "segment":
+            seg = self.w.seg
+            return [np.flatnonzero(seg == i) for i in range(self.layout.n)]
+        return [np.array([i]) for i in range(self.m)]
+
+
+class DenseSamples:
+    """Plain samples ``q, qd, qdd [m, 3]`` (boom, stick, bucket) of a trajectory, in time
+    order; no derivatives (``jac = False``)."""
+
+    jac = False
+    q_x = None
+    dig_jacobians = None
+
+    def __init__(self, setting: Setting, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> None:
+        self.s = setting
+        self._joints = (q, qd, qdd)
+        self.q4 = np.concatenate([np.full((len(q), 1), setting.swing), q], axis=1)
+
+    @cached_property
+    def tip(self) -> tuple[np.ndarray, None]:
+        return self.s.arm.tip_rz(self.q4), None
+
+    @cached_property
+    def dig(self) -> DigSamples:
+        p = self.tip[0]
+        z, slope = self.s.terrain.profile(self.s.plane, p[:, 0])
+        return path_samples(p, self.s.arm.heading(self.q4), z, slope)
+
+    @cached_property
+    def tips_world(self) -> np.ndarray:
+        """World tip positions ``[m, 3]`` (m)."""
+        return self.s.plane.to_world(self.tip[0])
+
+    @cached_property
+    def fill_factor(self) -> tuple[float, None]:
+        s = self.s
+        vol = swept_volume(self.tips_world, s.plane.normal, s.terrain, s.bucket_width,
+                           s.n_slices).volume
+        return vol / s.bucket_volume, None
+
+    @cached_property
+    def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, None]:
+        arm, p, z, slope = self.s.arm, [], [], []
+        for pt in arm.points:
+            pp = arm.point_rz(self.q4, pt)
+            zz, ss = self.s.terrain.profile(self.s.plane, pp[:, 0])
+            p.append(pp)
+            z.append(zz)
+            slope.append(ss)
+        return np.stack(p), np.stack(z), np.stack(slope), None
+
+    def joints(self, order: int) -> tuple[np.ndarray, None]:
+        return self._joints[order], None
+
+    def limit_groups(self) -> list[np.ndarray]:
+        return [np.arange(len(self.q4))]

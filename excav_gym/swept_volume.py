@@ -6,7 +6,7 @@ trapezoid rule over the tip path of ``h_i = max(H_j(x_i, y_i) - z_i, 0)`` (terra
 on slice ``j`` minus tip height, zero where the tip is above the surface) against the
 horizontal distance between consecutive samples:
 ``A_j = sum_i (h_i + h_{i+1}) / 2 * |xy_{i+1} - xy_i|``. The volume sums ``A_j * w / l``;
-``K_bf = V_swept / V_bucket``. World frame, metres.
+``K_bf = V_swept / V_bucket`` (:func:`fill_factor`, the one owner). World frame, metres.
 """
 
 from __future__ import annotations
@@ -90,7 +90,16 @@ def swept_volume(
 
 
 def fill_factor(volume: float, bucket_volume: float) -> float:
-    """``K_bf = V_swept / V_bucket`` (dimensionless)."""
+    """``K_bf = V_swept / V_bucket`` (dimensionless) of a swept ``volume`` (m^3): the one
+    place the fill factor is computed."""
     if not bucket_volume > 0:
         raise ValueError(f"bucket volume={bucket_volume!r} is invalid: it must be > 0 m^3")
     return float(volume) / float(bucket_volume)
+
+
+def fill_volume(kbf: float, bucket_volume: float) -> float:
+    """The swept volume (m^3) of fill factor ``kbf``: ``K_bf * V_bucket`` (the inverse of
+    :func:`fill_factor`)."""
+    if not bucket_volume > 0:
+        raise ValueError(f"bucket volume={bucket_volume!r} is invalid: it must be > 0 m^3")
+    return float(kbf) * float(bucket_volume)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from excav_gym.swept_volume import fill_volume
 from planners.problem.layout import Layout
 from planners.problem.setting import Setting
 
@@ -22,7 +23,7 @@ def _arc_waypoints(
     r0 = setting.r_start
     z0, slope0 = setting.terrain.profile(setting.plane, np.array([r0]))
     tilt = float(np.arctan(slope0[0]))  # surface tangent angle (rad), toward +r
-    area = kbf * setting.bucket_volume / setting.bucket_width
+    area = fill_volume(kbf, setting.bucket_volume) / setting.bucket_width
     phi = 2.0 * alpha  # central angle of the circular segment
     radius = np.sqrt(2.0 * area / (phi - np.sin(phi)))
     # translation angle runs from (-pi + alpha) to (-pi - alpha), plus the surface tilt

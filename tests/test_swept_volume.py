@@ -15,7 +15,7 @@ import pytest
 
 from excav_gym.config import BucketGeometry
 from excav_gym.plane import DigPlane
-from excav_gym.swept_volume import fill_factor, slice_offsets, swept_volume
+from excav_gym.swept_volume import fill_factor, fill_volume, slice_offsets, swept_volume
 from excav_gym.terrain import Heightmap, flat, slope, smooth_random
 
 W = 0.08  # default cutting-edge width (m)
@@ -231,6 +231,13 @@ def test_fill_factor_is_volume_over_bucket_volume() -> None:
 def test_fill_factor_rejects_non_positive_bucket_volume(bad: float) -> None:
     with pytest.raises(ValueError, match="bucket volume"):
         fill_factor(1e-4, bad)
+    with pytest.raises(ValueError, match="bucket volume"):
+        fill_volume(2.0, bad)
+
+
+def test_fill_volume_inverts_fill_factor() -> None:
+    assert fill_volume(2.5, 4.0e-4) == 2.5 * 4.0e-4
+    assert fill_factor(fill_volume(1.7, 4.0e-4), 4.0e-4) == pytest.approx(1.7, rel=1e-15)
 
 
 @pytest.mark.parametrize("width", [0.0, -0.08, float("nan")])

@@ -45,7 +45,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from excav_gym.config import RuleConfig
-from excav_gym.swept_volume import swept_volume
+from excav_gym.swept_volume import fill_factor, swept_volume
 from planners.baselines.geometry import RestToRestPath, batch_ik
 from planners.problem import (
     DENSE_SAMPLES,
@@ -265,8 +265,9 @@ def kbf_of_paths(setting: Setting, rz: np.ndarray) -> np.ndarray:
     out = np.empty(len(rz))
     for i, p in enumerate(rz):
         tips = setting.plane.to_world(p)
-        out[i] = swept_volume(tips, setting.plane.normal, setting.terrain, setting.bucket_width,
-                              setting.n_slices).volume / setting.bucket_volume
+        vol = swept_volume(tips, setting.plane.normal, setting.terrain, setting.bucket_width,
+                           setting.n_slices).volume
+        out[i] = fill_factor(vol, setting.bucket_volume)
     return out
 
 

@@ -21,7 +21,7 @@ from typing import Protocol
 import numpy as np
 
 from excav_gym.rules import DigSamples, path_samples, path_translation_matrix, path_translations
-from excav_gym.swept_volume import swept_volume
+from excav_gym.swept_volume import fill_factor, swept_volume
 from planners.problem.layout import NJ, Layout
 from planners.problem.setting import Setting
 from planners.spline import fractions_uniform, spline_weights_at_fractions
@@ -164,7 +164,7 @@ class Evaluation:
         )
         d = self.s.plane.direction
         g_rz = np.stack([sv.grad[:, 0] * d[0] + sv.grad[:, 1] * d[1], sv.grad[:, 2]], axis=-1)
-        k = sv.volume / self.s.bucket_volume
+        k = fill_factor(sv.volume, self.s.bucket_volume)
         return k, np.einsum("mc,mcx->x", g_rz, p_x) / self.s.bucket_volume
 
     @cached_property
@@ -223,7 +223,7 @@ class DenseSamples:
         s = self.s
         vol = swept_volume(self.tips_world, s.plane.normal, s.terrain, s.bucket_width,
                            s.n_slices).volume
-        return vol / s.bucket_volume, None
+        return fill_factor(vol, s.bucket_volume), None
 
     @cached_property
     def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, None]:

@@ -11,7 +11,8 @@ import torch
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents.algos import algo_kind
-from agents.checkpoints import save_checkpoint, write_json
+from agents.checkpoints import save_checkpoint
+from excav_gym.fileio import write_json_atomic
 
 
 class ProgressBar(BaseCallback):
@@ -83,7 +84,7 @@ class LearningCurve(BaseCallback):
              "wall_s": round(time.perf_counter() - self.t0, 2)}
         better = not self.points or self._key(p) > max(self._key(q) for q in self.points)
         self.points.append(p)
-        write_json(self.path, self.points)
+        write_json_atomic(self.path, self.points)
         if self.best is not None and better:
             from agents.checkpoints import save_model
 

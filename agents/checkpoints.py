@@ -1,51 +1,28 @@
 """Atomic checkpoints of a run: the model (and replay buffer) plus a manifest.
 
-Every file is written to a temporary name in its folder and moved into place with
-``os.replace``, so an interrupted write never leaves a truncated checkpoint; the
-manifest ``checkpoints/latest.json`` is replaced last and names the newest complete
-checkpoint. :func:`latest` validates it (``ValueError`` naming a missing or corrupt
-file), which is what ``--resume`` reads.
+Every file goes through :func:`excav_gym.fileio.atomic_write` (a temporary file moved into
+place), so an interrupted write never leaves a truncated checkpoint; the manifest
+``checkpoints/latest.json`` is replaced last and names the newest complete checkpoint.
+:func:`latest` validates it (``ValueError`` naming a missing or corrupt file), which is
+what ``--resume`` reads.
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 import zipfile
-from collections.abc import Callable
 from pathlib import Path
+
+from excav_gym.fileio import atomic_write, write_json_atomic
 
 CKPT_DIR = "checkpoints"
 MANIFEST = "latest.json"
 KEEP = 2
 
 
-def atomic_write(path: Path, write: Callable) -> Path:
-    """Call ``write(binary_file)`` on a temporary file next to ``path``, then move it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def write_json(path: Path, data) -> Path:
-    return atomic_write(path, lambda f: f.write(json.dumps(data, indent=1).encode()))
-
-
-def write_text(path: Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text.encode()))
-
-
 def save_model(model, path: Path) -> Path:
+    """Save the SB3 ``model`` to ``path`` atomically."""
     return atomic_write(path, model.save)
 
 
@@ -78,7 +55,7 @@ def save_checkpoint(model, run_dir: Path, steps: int, extra: dict | None = None)
 
         rp = atomic_write(d / f"{stem}_replay.pkl", lambda f: save_to_pkl(f, model.replay_buffer))
         entry["replay"] = rp.name
-    write_json(d / MANIFEST, entry)
+    write_json_atomic(d / MANIFEST, entry)
     _prune(d, keep={entry["model"], entry["replay"]})
     return entry
 

@@ -1,13 +1,13 @@
 """``train.py``'s command line: parse, validate, run. Bad input -> one line, exit 2.
 
 With no arguments it runs the built-in default job (:class:`agents.config.TrainConfig`
-defaults): collect 200 expert demonstrations (plans with a rule-5 margin, so a learner
-that imitates them with a small error still keeps rule 5; executed actions with noise
-0.03, expert labels: DART), warm-start TD3 from them
-(behaviour cloning + demonstrations in the replay buffer + a critic-only warm-up), train
-10k env steps on the cost-penalised reward with the actor guarded
-(:class:`agents.callbacks.ActorGuard`), evaluate against the planner
-on seeded tasks including a held-out terrain kind, and print the comparison table.
+defaults, written out in ``configs/default.yaml``): collect 400 expert demonstrations
+(plans with a rule-5 margin, so a learner that imitates them with a small error still
+keeps rule 5; executed actions with noise 0.03, expert labels: DART), warm-start TD3
+from them (behaviour cloning + demonstrations in the replay buffer + a critic-only
+warm-up), train 10k env steps on the cost-penalised reward with the actor guarded
+(:class:`agents.callbacks.ActorGuard`), evaluate against the planner on seeded tasks
+including a held-out terrain kind, and print the comparison table.
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ from pathlib import Path
 
 from agents.algos import ALGOS
 from agents.warmstart import WARM_STARTS
+from excav_gym.validate import int_min
 
 
 class _Parser(argparse.ArgumentParser):
@@ -46,9 +47,10 @@ def parser(prog: str = "train.py") -> argparse.ArgumentParser:
     return p
 
 
-def _positive(name: str, v) -> None:
-    if v is not None and v <= 0:
-        raise ValueError(f"--{name}={v} is invalid: it must be a positive integer")
+def _positive(name: str, v: int | None) -> None:
+    """``--name`` is unset or a positive integer."""
+    if v is not None:
+        int_min(f"--{name}", v, 1, "a positive integer")
 
 
 def build_config(a: argparse.Namespace):
@@ -59,8 +61,8 @@ def build_config(a: argparse.Namespace):
     _positive("n-envs", a.n_envs)
     _positive("demo-episodes", a.demo_episodes)
     _positive("eval-episodes", a.eval_episodes)
-    if a.seed is not None and a.seed < 0:
-        raise ValueError(f"--seed={a.seed} is invalid: it must be >= 0")
+    if a.seed is not None:
+        int_min("--seed", a.seed, 0)
     cfg = load(a.config) if a.config is not None else TrainConfig()
     over: dict = {k: v for k, v in (("algo", a.algo), ("warmstart", a.warmstart),
                                     ("timesteps", a.timesteps), ("n_envs", a.n_envs),

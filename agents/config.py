@@ -1,22 +1,30 @@
 """Typed, frozen training configuration, loadable from YAML (unknown keys are errors).
 
-:class:`TrainConfig` holds everything a run needs; :func:`load` reads a YAML file over
-the defaults (a key that does not exist raises ``ValueError`` naming it, dotted for
-nested sections: ``bc.epochz``); :func:`to_dict` gives the resolved form a run folder
-stores. No ``eval`` of strings anywhere: values are plain YAML scalars and lists.
+:class:`TrainConfig` holds everything a run needs, the environment's
+:class:`~excav_gym.envs.config.EnvConfig` (``env``) and the planner expert's
+:class:`ExpertConfig` (``expert``) included; :func:`load` reads a YAML file over the
+defaults (a key that does not exist raises ``ValueError`` naming it, dotted for nested
+sections: ``bc.epochz``); :func:`to_dict`/:func:`dump` give the resolved form a run
+folder stores. Loading is :func:`excav_gym.config_loader.from_dict` (re-exported here as
+``from_mapping``), checking :mod:`excav_gym.validate`. No ``eval`` of strings anywhere:
+values are plain YAML scalars and lists.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-import types
-import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from excav_gym.envs.config import TERRAIN_KINDS
+from excav_gym.config_loader import from_dict, merge, to_dict
+from excav_gym.envs.config import TERRAIN_KINDS, EnvConfig
+from excav_gym.validate import distinct_subset, finite, int_min, interval, nonneg, one_of, positive
+
+from_mapping = from_dict
+"""The config loader under its historical name (:func:`excav_gym.config_loader.from_dict`)."""
 
 
 @dataclass(frozen=True)
@@ -33,12 +41,10 @@ class DemoConfig:
     file: str | None = None
 
     def __post_init__(self) -> None:
-        _int_min("demos.episodes", self.episodes, 1)
-        if not (isinstance(self.noise, int | float) and not isinstance(self.noise, bool)
-                and 0.0 <= self.noise <= 1.0):
-            raise ValueError(f"demos.noise={self.noise!r} is invalid: allowed [0, 1]")
-        _int_min("demos.workers", self.workers, 1)
-        _int_min("demos.seed", self.seed, 0)
+        int_min("demos.episodes", self.episodes, 1)
+        interval("demos.noise", self.noise, 0.0, 1.0)
+        int_min("demos.workers", self.workers, 1)
+        int_min("demos.seed", self.seed, 0)
 
 
 @dataclass(frozen=True)
@@ -81,27 +87,21 @@ class BCConfig:
     def __post_init__(self) -> None:
         from agents.callbacks import REG_NORMS
 
-        if self.reg_norm not in REG_NORMS:
-            raise ValueError(f"bc.reg_norm={self.reg_norm!r} is invalid; allowed: "
-                             f"{', '.join(REG_NORMS)}")
-        _int_min("bc.epochs", self.epochs, 0)
-        _int_min("bc.batch_size", self.batch_size, 1)
-        _pos("bc.lr", self.lr)
-        _finite("bc.ppo_log_std", self.ppo_log_std)
+        one_of("bc.reg_norm", self.reg_norm, REG_NORMS)
+        int_min("bc.epochs", self.epochs, 0)
+        int_min("bc.batch_size", self.batch_size, 1)
+        positive("bc.lr", self.lr)
+        finite("bc.ppo_log_std", self.ppo_log_std)
         if self.sac_log_std is not None:
-            _finite("bc.sac_log_std", self.sac_log_std)
-        _int_min("bc.critic_steps", self.critic_steps, 0)
-        _int_min("bc.dagger_rounds", self.dagger_rounds, 0)
-        _int_min("bc.dagger_episodes", self.dagger_episodes, 1)
-        if not 0.0 <= self.dagger_beta <= 1.0:
-            raise ValueError(f"bc.dagger_beta={self.dagger_beta!r} is invalid: allowed [0, 1]")
-        if not (isinstance(self.reg_alpha, int | float) and self.reg_alpha >= 0):
-            raise ValueError(f"bc.reg_alpha={self.reg_alpha!r} is invalid: a number >= 0")
-        _int_min("bc.freeze_steps", self.freeze_steps, 0)
-        _pos("bc.actor_lr_scale", self.actor_lr_scale)
-        if not (isinstance(self.anchor, int | float) and math.isfinite(self.anchor)
-                and self.anchor >= 0):
-            raise ValueError(f"bc.anchor={self.anchor!r} is invalid: a finite number >= 0")
+            finite("bc.sac_log_std", self.sac_log_std)
+        int_min("bc.critic_steps", self.critic_steps, 0)
+        int_min("bc.dagger_rounds", self.dagger_rounds, 0)
+        int_min("bc.dagger_episodes", self.dagger_episodes, 1)
+        interval("bc.dagger_beta", self.dagger_beta, 0.0, 1.0)
+        nonneg("bc.reg_alpha", self.reg_alpha)
+        int_min("bc.freeze_steps", self.freeze_steps, 0)
+        positive("bc.actor_lr_scale", self.actor_lr_scale)
+        nonneg("bc.anchor", self.anchor)
 
 
 @dataclass(frozen=True)
@@ -120,12 +120,84 @@ class EvalConfig:
     plot_paths: int = 3
 
     def __post_init__(self) -> None:
-        _int_min("eval.episodes", self.episodes, 1)
-        _int_min("eval.seed", self.seed, 0)
-        _kinds("eval.terrains", self.terrains)
-        _int_min("eval.every", self.every, 0)
-        _int_min("eval.curve_episodes", self.curve_episodes, 1)
-        _int_min("eval.plot_paths", self.plot_paths, 0)
+        int_min("eval.episodes", self.episodes, 1)
+        int_min("eval.seed", self.seed, 0)
+        distinct_subset("eval.terrains", self.terrains, TERRAIN_KINDS)
+        int_min("eval.every", self.every, 0)
+        int_min("eval.curve_episodes", self.curve_episodes, 1)
+        int_min("eval.plot_paths", self.plot_paths, 0)
+
+
+@dataclass(frozen=True)
+class ExpertConfig:
+    """Planner and controller settings of the expert.
+
+    ``kbf_margin``: the planned band is the target shrunk by this much on each side (at
+    least ``min_band`` wide); ``objective``/``n_starts``/``max_iter``: planner options;
+    ``entry_offsets``: entry points (m along the plane from the tip) tried in turn, each
+    with its own planner seed, until a plan keeps the arm clearance; ``speed_frac``:
+    cruise speed of the fastest joint along the path, as a fraction of ``vmax``;
+    ``ramp``/``floor``: the speed rises from ``floor`` x cruise to cruise over ``ramp``
+    (path arc in seconds at full speed) after the start and around the pre-entry
+    corner; ``path_points``: samples of the planned path; ``kp``: P gain (1/s); ``pre_entry``: distance (m) of the pre-entry point back along the entry
+    direction; ``lift_frac``: fastest joint speed while lifting; ``exit_length``: the
+    exit direction is the tip's over the plan's last this many metres;
+    ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
+    (clockwise only) and over how many metres; ``clearance``: the arm clearance (m) a
+    plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
+    wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
+    digging piles soil up), else the next entry point is tried (and the plan with the
+    best margin used when none keeps it); ``push_margin``/``exit_heading_margin_deg``: rule 5
+    and rule 7 margins of the plans (:meth:`plan_rules`); ``smooth_entry``: the pre-entry
+    heading is extrapolated back from the plan's initial heading rate, so the entry
+    line joins the plan without a jump in the joint velocities (``False``: the plan's
+    first heading, a jump of ~0.2-0.3 in the wrist action a cloned policy blurs into a
+    rule-4 turn).
+    """
+
+    kbf_margin: float = 0.22
+    min_band: float = 0.06
+    objective: str = "length"
+    n_starts: int = 6
+    max_iter: int = 150
+    entry_offsets: tuple[float, ...] = (0.0, -0.03, 0.03, -0.06)
+    speed_frac: float = 0.75
+    kp: float = 4.0
+    pre_entry: float = 0.015
+    lift_frac: float = 0.7
+    exit_length: float = 0.01
+    ramp: float = 0.3
+    floor: float = 0.2
+    path_points: int = 600
+    clearance: tuple[float, ...] = (0.05, 0.07, 0.03, 0.005)
+    lift_heading_deg: float = 115.0
+    lift_turn: float = 0.04
+    seed: int = 0
+    push_margin: float = 0.1
+    exit_heading_margin_deg: float = 0.0
+    smooth_entry: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("speed_frac", "lift_frac"):
+            interval(f"expert.{name}", getattr(self, name), 0.0, 1.0, lo_open=True)
+        nonneg("expert.kp", self.kp)
+        nonneg("expert.kbf_margin", self.kbf_margin)
+        positive("expert.min_band", self.min_band)
+        interval("expert.push_margin", self.push_margin, 0.0, 0.5, hi_open=True)
+        interval("expert.exit_heading_margin_deg", self.exit_heading_margin_deg, 0.0, 30.0,
+                 hi_open=True)
+
+    def plan_rules(self, rules):
+        """The rules the expert plans with: ``rules`` with rule 5 tightened by
+        ``push_margin`` (the planned tip motion keeps ``unit(t) . n_int(h) >= push_margin``
+        below the surface) and rule 7's exit-heading cone narrowed by
+        ``exit_heading_margin_deg``: a learner that imitates the plan with a small error
+        (or leaves the soil a little early) still satisfies the environment's rules."""
+        if self.push_margin == 0.0 and self.exit_heading_margin_deg == 0.0:
+            return rules
+        return dataclasses.replace(
+            rules, push_tol=rules.push_tol - self.push_margin,
+            exit_heading_cone=rules.exit_heading_cone - math.radians(self.exit_heading_margin_deg))
 
 
 @dataclass(frozen=True)
@@ -140,7 +212,11 @@ class TrainConfig:
     ``td3_noise``: TD3's Gaussian exploration noise (std in scaled action units);
     ``cost_penalty``: the training reward is the env reward minus this times the step's
     rule cost (the rules as a Lagrangian penalty with a fixed multiplier; 0: off);
-    ``algo_kwargs``: SB3 constructor overrides; ``expert``: :class:`ExpertConfig` fields.
+    ``algo_kwargs``: SB3 constructor overrides; ``expert``: the planner expert (demos,
+    DAgger, residual, the evaluation's planner); ``env``: the environment of training,
+    evaluation and demonstrations (its ``task.terrain_weights`` are replaced by the kinds
+    drawn: ``train_terrains``, or one evaluation kind at a time; its ``horizon`` is the
+    episode length).
     """
 
     algo: str = "td3"
@@ -154,124 +230,49 @@ class TrainConfig:
     td3_noise: float = 0.02
     cost_penalty: float = 5.0
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
-    expert: dict[str, Any] = field(default_factory=dict)
+    expert: ExpertConfig = field(default_factory=ExpertConfig)
     demos: DemoConfig = field(default_factory=DemoConfig)
     bc: BCConfig = field(default_factory=BCConfig)
     eval: EvalConfig = field(default_factory=EvalConfig)
+    env: EnvConfig = field(default_factory=EnvConfig)
 
     def __post_init__(self) -> None:
         from agents.algos import ALGOS, check_kwargs
-        from agents.expert import ExpertConfig
         from agents.warmstart import get
 
         if self.algo not in ALGOS:
             raise ValueError(f"unknown algorithm {self.algo!r}; allowed: {', '.join(ALGOS)}")
         get(self.warmstart, self.algo)
-        _int_min("timesteps", self.timesteps, 1, "a positive number of env steps")
-        _int_min("n_envs", self.n_envs, 1)
-        _int_min("seed", self.seed, 0)
-        _kinds("train_terrains", self.train_terrains)
-        _int_min("checkpoint_every", self.checkpoint_every, 1)
-        if not (isinstance(self.residual_scale, int | float) and 0 < self.residual_scale <= 2):
-            raise ValueError(f"residual_scale={self.residual_scale!r} is invalid: allowed (0, 2]")
-        if not (isinstance(self.td3_noise, int | float) and 0 <= self.td3_noise <= 1):
-            raise ValueError(f"td3_noise={self.td3_noise!r} is invalid: allowed [0, 1]")
-        if not (isinstance(self.cost_penalty, int | float) and not isinstance(self.cost_penalty, bool)
-                and math.isfinite(self.cost_penalty) and self.cost_penalty >= 0):
-            raise ValueError(f"cost_penalty={self.cost_penalty!r} is invalid: a finite number "
-                             ">= 0 is required")
-        if not isinstance(self.algo_kwargs, dict):
+        int_min("timesteps", self.timesteps, 1, "a positive number of env steps")
+        int_min("n_envs", self.n_envs, 1)
+        int_min("seed", self.seed, 0)
+        distinct_subset("train_terrains", self.train_terrains, TERRAIN_KINDS)
+        int_min("checkpoint_every", self.checkpoint_every, 1)
+        interval("residual_scale", self.residual_scale, 0.0, 2.0, lo_open=True)
+        interval("td3_noise", self.td3_noise, 0.0, 1.0)
+        nonneg("cost_penalty", self.cost_penalty)
+        if not isinstance(self.algo_kwargs, Mapping):
             raise ValueError("algo_kwargs must be a mapping of SB3 constructor arguments")
         check_kwargs(self.algo, self.algo_kwargs)
-        names = {f.name for f in dataclasses.fields(ExpertConfig)}
-        for key in self.expert:
-            if key not in names:
-                raise ValueError(f"unknown key 'expert.{key}'; allowed: {', '.join(sorted(names))}")
-        ExpertConfig(**_tuples(self.expert))
+        for name, cls in (("expert", ExpertConfig), ("env", EnvConfig)):
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"{name} must be a {cls.__name__}, not "
+                                 f"{type(getattr(self, name)).__name__}")
 
     @property
     def held_out(self) -> tuple[str, ...]:
+        """Evaluation kinds the agent does not train on."""
         return tuple(k for k in self.eval.terrains if k not in self.train_terrains)
-
-    def expert_config(self):
-        from agents.expert import ExpertConfig
-
-        return ExpertConfig(**_tuples(self.expert))
-
-
-# --------------------------------------------------------------------- checks
-def _int_min(name: str, v: Any, lo: int, what: str | None = None) -> None:
-    if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-        raise ValueError(f"{name}={v!r} is invalid: {what or f'an integer >= {lo}'} is required")
-
-
-def _pos(name: str, v: Any) -> None:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-        raise ValueError(f"{name}={v!r} is invalid: a finite number > 0 is required")
-
-
-def _finite(name: str, v: Any) -> None:
-    if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-        raise ValueError(f"{name}={v!r} is invalid: a finite number is required")
-
-
-def _kinds(name: str, kinds: Any) -> None:
-    ok = isinstance(kinds, tuple | list) and len(kinds) > 0 and all(
-        k in TERRAIN_KINDS for k in kinds)
-    if not ok or len(set(kinds)) != len(kinds):
-        raise ValueError(
-            f"{name}={kinds!r} is invalid: distinct terrain kinds from {', '.join(TERRAIN_KINDS)}"
-        )
-
-
-def _tuples(d: dict) -> dict:
-    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}
 
 
 # --------------------------------------------------------------------- YAML
-def from_mapping(cls, data: Any, prefix: str = ""):
-    """Build the dataclass ``cls`` from a mapping; unknown keys raise ``ValueError``
-    naming the dotted key."""
-    if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ValueError(f"{prefix.rstrip('.') or 'config'} must be a mapping, not {data!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
-    kwargs = {}
-    for key, value in data.items():
-        if key not in fields:
-            raise ValueError(
-                f"unknown key {prefix + str(key)!r}; allowed: {', '.join(sorted(fields))}"
-            )
-        hint = hints[key]
-        if dataclasses.is_dataclass(hint):
-            kwargs[key] = from_mapping(hint, value, prefix + key + ".")
-        elif _is_tuple(hint) and isinstance(value, list):
-            kwargs[key] = tuple(value)
-        elif hint is float and isinstance(value, int) and not isinstance(value, bool):
-            kwargs[key] = float(value)
-        else:
-            kwargs[key] = value
-    return cls(**kwargs)
-
-
-def _is_tuple(hint) -> bool:
-    origin = typing.get_origin(hint)
-    if origin is tuple:
-        return True
-    if origin in (typing.Union, types.UnionType):
-        return any(typing.get_origin(a) is tuple for a in typing.get_args(hint))
-    return False
-
-
-def load(path: str | Path | None, base: TrainConfig | None = None) -> TrainConfig:
+def load(path: str | Path | None) -> TrainConfig:
     """The configuration in YAML file ``path`` over the defaults (``ValueError`` naming a
-    missing/unreadable file or a bad key)."""
+    missing/unreadable file or a bad key); ``None``: the defaults."""
     import yaml
 
     if path is None:
-        return base or TrainConfig()
+        return TrainConfig()
     p = Path(path)
     if not p.is_file():
         raise ValueError(f"config file {p} does not exist")
@@ -280,37 +281,33 @@ def load(path: str | Path | None, base: TrainConfig | None = None) -> TrainConfi
     except (OSError, yaml.YAMLError) as err:
         first = str(err).splitlines()[0] if str(err) else type(err).__name__
         raise ValueError(f"config file {p} is not valid YAML: {first}") from None
-    if base is not None:
-        data = merge(to_dict(base), data or {})
     try:
         return from_mapping(TrainConfig, data)
     except ValueError as err:
         raise ValueError(f"config file {p}: {err}") from None
 
 
-def merge(base: dict, over: dict) -> dict:
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
-
-
-def to_dict(cfg) -> dict:
-    """Plain (YAML-ready) nested dict of a config dataclass (tuples become lists)."""
-    out = {}
-    for f in dataclasses.fields(cfg):
-        v = getattr(cfg, f.name)
-        if dataclasses.is_dataclass(v):
-            v = to_dict(v)
-        elif isinstance(v, tuple):
-            v = list(v)
-        elif isinstance(v, dict):
-            v = {k: list(x) if isinstance(x, tuple) else x for k, x in v.items()}
-        out[f.name] = v
-    return out
-
-
 def dump(cfg: TrainConfig) -> str:
+    """The resolved configuration as YAML (what a run folder's ``config.yaml`` holds)."""
     import yaml
 
-    return yaml.safe_dump(to_dict(cfg), sort_keys=False)
+    class _Dumper(yaml.SafeDumper):  # sections as blocks, lists on one line
+        pass
+
+    _Dumper.add_representer(
+        list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True))
+    return yaml.dump(to_dict(cfg), Dumper=_Dumper, sort_keys=False, width=100)
+
+
+__all__ = [
+    "BCConfig",
+    "DemoConfig",
+    "EvalConfig",
+    "ExpertConfig",
+    "TrainConfig",
+    "dump",
+    "from_mapping",
+    "load",
+    "merge",
+    "to_dict",
+]

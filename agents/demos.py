@@ -16,7 +16,7 @@ the executed action is the expert's plus Gaussian noise of that std (clipped to
 et al. 2017): the demonstrations then also cover the states just off the expert's path,
 labelled with the expert's correction back, which is what a cloned policy needs when its
 own small errors take it there; :func:`save`
-writes through a temporary file and ``os.replace``; :func:`load` validates the file and
+writes atomically (:func:`excav_gym.fileio.atomic_write`); :func:`load` validates the file and
 raises ``ValueError`` naming it when it is missing, unreadable or inconsistent.
 """
 
@@ -24,13 +24,19 @@ from __future__ import annotations
 
 import multiprocessing as mp
 import os
-import tempfile
 import zipfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, fields
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from excav_gym.fileio import atomic_write
+
+if TYPE_CHECKING:
+    from agents.config import ExpertConfig
+    from excav_gym.envs.config import EnvConfig
 
 ARRAYS = ("obs", "next_obs", "actions", "labels", "rewards", "dones", "terminals", "episode")
 EPISODE_ARRAYS = ("episode_seeds", "episode_success", "episode_kbf", "episode_return")
@@ -127,16 +133,17 @@ class DemoSet:
 _WORKER: dict = {}
 
 
-def _init_worker(kinds: tuple[str, ...], expert_kwargs: dict, noise: float = 0.0) -> None:
+def _init_worker(kinds: tuple[str, ...], expert: ExpertConfig | None, noise: float = 0.0,
+                 env_cfg: EnvConfig | None = None) -> None:
     import torch
 
     torch.set_num_threads(1)
     from agents.envs import make_env
-    from agents.expert import ExpertConfig, PlannerExpert
+    from agents.expert import PlannerExpert
 
-    env = make_env(kinds)
+    env = make_env(kinds, env=env_cfg)
     _WORKER["env"] = env
-    _WORKER["expert"] = PlannerExpert(env, ExpertConfig(**expert_kwargs))
+    _WORKER["expert"] = PlannerExpert(env, expert)
     _WORKER["noise"] = float(noise)
 
 
@@ -189,22 +196,25 @@ def collect(
     kinds=("flat", "slope", "random"),
     workers: int = 2,
     only_success: bool = True,
-    expert: dict | None = None,
+    expert: ExpertConfig | None = None,
     progress: bool = True,
     max_attempts: int | None = None,
     noise: float = 0.0,
+    env: EnvConfig | None = None,
 ) -> DemoSet:
     """``n_episodes`` expert episodes on resets seeded ``seed, seed+1, ...`` (failed
     episodes are skipped when ``only_success``; at most ``max_attempts`` resets, default
     ``2 * n_episodes + 4``). ``workers <= 1`` runs in this process. ``noise``: std of
-    the Gaussian noise added to the executed actions (labels stay the expert's)."""
+    the Gaussian noise added to the executed actions (labels stay the expert's);
+    ``expert``/``env``: the expert's and the environment's configuration (``None``: the
+    defaults)."""
     from tqdm import tqdm
 
     if n_episodes < 1:
         raise ValueError(f"n_episodes={n_episodes} is invalid: at least 1")
     if not (np.isfinite(noise) and 0.0 <= noise <= 1.0):
         raise ValueError(f"noise={noise!r} is invalid: allowed [0, 1]")
-    kinds, expert = tuple(kinds), dict(expert or {})
+    kinds = tuple(kinds)
     limit = max_attempts or 2 * n_episodes + 4
     kept: list[dict] = []
     attempted, used = 0, 0
@@ -218,7 +228,7 @@ def collect(
             bar.update(1)
 
     if workers <= 1:
-        _init_worker(kinds, expert, noise)
+        _init_worker(kinds, expert, noise, env)
         s = seed
         while len(kept) < n_episodes and attempted < limit:
             take(_episode(s))
@@ -228,7 +238,7 @@ def collect(
             os.environ.setdefault(var, "1")
         ctx = mp.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(kinds, expert, noise)) as pool:
+                                 initargs=(kinds, expert, noise, env)) as pool:
             next_seed = seed
             while len(kept) < n_episodes and attempted < limit:
                 batch = min(limit - attempted, max(n_episodes - len(kept), workers))
@@ -247,23 +257,13 @@ def collect(
 # --------------------------------------------------------------------- files
 def save(demos: DemoSet, path: str | os.PathLike) -> Path:
     """Write ``demos`` to ``path`` (``.npz``) atomically."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(
-                f,
-                format_version=np.array(FORMAT_VERSION),
-                attempted=np.array(demos.attempted),
-                env_steps=np.array(demos.env_steps),
-                **{k: getattr(demos, k) for k in ARRAYS + EPISODE_ARRAYS},
-            )
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda f: np.savez_compressed(
+        f,
+        format_version=np.array(FORMAT_VERSION),
+        attempted=np.array(demos.attempted),
+        env_steps=np.array(demos.env_steps),
+        **{k: getattr(demos, k) for k in ARRAYS + EPISODE_ARRAYS},
+    ))
 
 
 def load(path: str | os.PathLike) -> DemoSet:

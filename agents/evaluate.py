@@ -252,13 +252,13 @@ SHORT = (("agent", "agent"), ("terrain", "terrain"), ("held_out", "held out"),
 
 def write_results(out_dir: Path, result: dict, meta: dict) -> dict:
     """``results.json`` (rows, per-episode metrics, meta) and ``results.md``."""
-    from agents.checkpoints import write_json, write_text
+    from excav_gym.fileio import write_json_atomic, write_text_atomic
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     data = {"meta": meta, "columns": [k for k, _ in COLUMNS], "rows": result["rows"],
             "episodes": result["episodes"]}
-    write_json(out_dir / "results.json", data)
+    write_json_atomic(out_dir / "results.json", data)
     md = [f"# Evaluation: {meta.get('title', 'policy vs planner')}", ""]
     md += [f"- {k}: {v}" for k, v in meta.items() if k != "title"]
     md += ["", markdown(result["rows"]), "",
@@ -266,27 +266,30 @@ def write_results(out_dir: Path, result: dict, meta: dict) -> dict:
            "K_bf in the target band. Cost: the eight rules' per-step costs summed over the "
            "episode. ms/action: wall time per decision (the planner's includes its solves).",
            ""]
-    write_text(out_dir / "results.md", "\n".join(md))
+    write_text_atomic(out_dir / "results.md", "\n".join(md))
     return data
 
 
 # --------------------------------------------------------------------- CLI
-def _policy_agents(model, algo_name, residual: bool, scale: float, expert_cfg, name: str):
+def _policy_agents(model, algo_name, residual: bool, scale: float, expert_cfg, name: str,
+                   env_cfg=None):
     from agents.envs import EnvFactory
 
     def make_env(kind):
         return EnvFactory((kind,), scale if residual else None,
-                          expert_cfg if residual else None)()
+                          expert_cfg if residual else None, env=env_cfg)()
 
     return name, (lambda env: PolicyAgent(model, env, name), make_env)
 
 
-def planner_agent(expert_cfg: dict | None = None):
+def planner_agent(expert_cfg=None, env_cfg=None):
+    """The planner expert (:class:`~agents.config.ExpertConfig` ``expert_cfg``, ``None``:
+    the defaults) in the environment ``env_cfg`` (``None``: the registered one)."""
     from agents.envs import make_env
-    from agents.expert import ExpertConfig, PlannerExpert
+    from agents.expert import PlannerExpert
 
-    cfg = ExpertConfig(**(expert_cfg or {}))
-    return "planner", (lambda env: PlannerExpert(env, cfg), lambda kind: make_env((kind,)))
+    return "planner", (lambda env: PlannerExpert(env, expert_cfg),
+                       lambda kind: make_env((kind,), env=env_cfg))
 
 
 def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progress=True,
@@ -303,7 +306,7 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
     kinds = tuple(kinds or cfg.eval.terrains)
     episodes = episodes or cfg.eval.episodes
     residual = cfg.warmstart == "residual"
-    expert = dict(cfg.expert)
+    expert = cfg.expert
     agents = {}
     models = [("final_model.zip", f"{cfg.algo}+{cfg.warmstart}")]
     if (run_dir / "best_model.zip").is_file():
@@ -313,9 +316,10 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
     for fname, label in models:
         path = check_model_file(run_dir / fname)
         model = load_model(cfg.algo, path)
-        name, spec = _policy_agents(model, cfg.algo, residual, cfg.residual_scale, expert, label)
+        name, spec = _policy_agents(model, cfg.algo, residual, cfg.residual_scale, expert, label,
+                                    cfg.env)
         agents[name] = spec
-    name, spec = planner_agent(expert)
+    name, spec = planner_agent(expert, cfg.env)
     agents[name] = spec
     res = evaluate_agents(agents, kinds, episodes, cfg.eval.seed, cfg.train_terrains,
                           record=cfg.eval.plot_paths, progress=progress)
@@ -375,7 +379,7 @@ def _evaluate_model(a, kinds) -> int:
 
     model = load_model(a.algo, check_model_file(a.model))
     kinds = kinds or ("flat", "slope", "random")
-    agents = dict([_policy_agents(model, a.algo, a.residual, 0.3, {}, a.model.stem),
+    agents = dict([_policy_agents(model, a.algo, a.residual, 0.3, None, a.model.stem),
                    planner_agent()])
     res = evaluate_agents(agents, kinds, a.episodes or 8, a.seed, (), record=3)
     out = a.out or a.model.parent / f"{a.model.stem}_evaluation"

@@ -42,13 +42,12 @@ expert lifts out (the planner only plans digs that start on the surface).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
-from dataclasses import dataclass
 
 import numpy as np
 
+from agents.config import ExpertConfig
 from agents.reference import PathFollower, lift_action, task_line, wrap_near
 from agents.rollout import rollout
 from excav_gym.plane import DigPlane
@@ -56,79 +55,6 @@ from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
 
 PHASES = ("approach", "dig", "lift")
-
-
-@dataclass(frozen=True)
-class ExpertConfig:
-    """Planner and controller settings of the expert.
-
-    ``kbf_margin``: the planned band is the target shrunk by this much on each side (at
-    least ``min_band`` wide); ``objective``/``n_starts``/``max_iter``: planner options;
-    ``entry_offsets``: entry points (m along the plane from the tip) tried in turn, each
-    with its own planner seed, until a plan keeps the arm clearance; ``speed_frac``:
-    cruise speed of the fastest joint along the path, as a fraction of ``vmax``;
-    ``ramp``/``floor``: the speed rises from ``floor`` x cruise to cruise over ``ramp``
-    (path arc in seconds at full speed) after the start and around the pre-entry
-    corner; ``path_points``: samples of the planned path; ``kp``: P gain (1/s); ``pre_entry``: distance (m) of the pre-entry point back along the entry
-    direction; ``lift_frac``: fastest joint speed while lifting; ``exit_length``: the
-    exit direction is the tip's over the plan's last this many metres;
-    ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
-    (clockwise only) and over how many metres; ``clearance``: the arm clearance (m) a
-    plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
-    wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
-    digging piles soil up), else the next entry point is tried (and the plan with the
-    best margin used when none keeps it); ``push_margin``/``exit_heading_margin_deg``: rule 5
-    and rule 7 margins of the plans (:meth:`plan_rules`); ``smooth_entry``: the pre-entry
-    heading is extrapolated back from the plan's initial heading rate, so the entry
-    line joins the plan without a jump in the joint velocities (``False``: the plan's
-    first heading, a jump of ~0.2-0.3 in the wrist action a cloned policy blurs into a
-    rule-4 turn).
-    """
-
-    kbf_margin: float = 0.22
-    min_band: float = 0.06
-    objective: str = "length"
-    n_starts: int = 6
-    max_iter: int = 150
-    entry_offsets: tuple[float, ...] = (0.0, -0.03, 0.03, -0.06)
-    speed_frac: float = 0.75
-    kp: float = 4.0
-    pre_entry: float = 0.015
-    lift_frac: float = 0.7
-    exit_length: float = 0.01
-    ramp: float = 0.3
-    floor: float = 0.2
-    path_points: int = 600
-    clearance: tuple[float, ...] = (0.05, 0.07, 0.03, 0.005)
-    lift_heading_deg: float = 115.0
-    lift_turn: float = 0.04
-    seed: int = 0
-    push_margin: float = 0.1
-    exit_heading_margin_deg: float = 0.0
-    smooth_entry: bool = True
-
-    def __post_init__(self) -> None:
-        if not 0 < self.speed_frac <= 1 or not 0 < self.lift_frac <= 1:
-            raise ValueError("speed_frac and lift_frac must lie in (0, 1]")
-        if self.kp < 0 or self.kbf_margin < 0 or self.min_band <= 0:
-            raise ValueError("kp and kbf_margin must be >= 0, min_band > 0")
-        if not (math.isfinite(self.push_margin) and 0.0 <= self.push_margin < 0.5):
-            raise ValueError(f"push_margin={self.push_margin!r} is invalid: allowed [0, 0.5)")
-        m = self.exit_heading_margin_deg
-        if not (math.isfinite(m) and 0.0 <= m < 30.0):
-            raise ValueError(f"exit_heading_margin_deg={m!r} is invalid: allowed [0, 30)")
-
-    def plan_rules(self, rules):
-        """The rules the expert plans with: ``rules`` with rule 5 tightened by
-        ``push_margin`` (the planned tip motion keeps ``unit(t) . n_int(h) >= push_margin``
-        below the surface) and rule 7's exit-heading cone narrowed by
-        ``exit_heading_margin_deg``: a learner that imitates the plan with a small error
-        (or leaves the soil a little early) still satisfies the environment's rules."""
-        if self.push_margin == 0.0 and self.exit_heading_margin_deg == 0.0:
-            return rules
-        return dataclasses.replace(
-            rules, push_tol=rules.push_tol - self.push_margin,
-            exit_heading_cone=rules.exit_heading_cone - math.radians(self.exit_heading_margin_deg))
 
 
 class PlannerExpert:

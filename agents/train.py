@@ -4,8 +4,9 @@
 checkpoint to resume from, output folder) *before anything is written*, so bad input
 leaves every earlier run folder untouched; :func:`execute` then runs it:
 
-1. the run folder: ``config.yaml`` (resolved), ``command.txt``/``command.json``,
-   ``status.json``;
+1. the run folder: ``config.yaml`` (the resolved :class:`~agents.config.TrainConfig`,
+   its ``env`` and ``expert`` sections included: :func:`agents.config.load` reads it
+   back), ``command.txt``/``command.json``, ``status.json``;
 2. expert demonstrations (``demos.npz``, collected in parallel, or a given file);
 3. the model and its warm start (:mod:`agents.warmstart`), saved as
    ``warmstart_model.zip`` and as the step-0 checkpoint;
@@ -31,9 +32,10 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.checkpoints import latest, save_checkpoint, save_model, write_json, write_text
+from agents.checkpoints import latest, save_checkpoint, save_model
 from agents.config import TrainConfig, dump
 from agents.config import load as load_config
+from excav_gym.fileio import write_json_atomic, write_text_atomic
 
 
 class UsageError(ValueError):
@@ -131,8 +133,8 @@ def make_vec_env(cfg: TrainConfig, run_dir: Path):
     from agents.envs import EnvFactory
 
     residual = cfg.residual_scale if cfg.warmstart == "residual" else None
-    factory = EnvFactory(tuple(cfg.train_terrains), residual, dict(cfg.expert) or None,
-                         cfg.cost_penalty)
+    factory = EnvFactory(tuple(cfg.train_terrains), residual, cfg.expert, cfg.cost_penalty,
+                         cfg.env)
     (run_dir / "monitor").mkdir(parents=True, exist_ok=True)
     fns = [_Monitored(factory, str(run_dir / "monitor" / f"env{i}")) for i in range(cfg.n_envs)]
     venv = DummyVecEnv(fns) if cfg.n_envs == 1 else SubprocVecEnv(fns, start_method="spawn")
@@ -161,7 +163,7 @@ class CurveEvaluator:
         from agents.envs import EnvFactory
 
         residual = cfg.residual_scale if cfg.warmstart == "residual" else None
-        self.env = EnvFactory(tuple(cfg.train_terrains), residual, dict(cfg.expert) or None)()
+        self.env = EnvFactory(tuple(cfg.train_terrains), residual, cfg.expert, env=cfg.env)()
         self.seeds = [cfg.eval.seed + 50_000 + i for i in range(cfg.eval.curve_episodes)]
 
     def __call__(self, model) -> dict:
@@ -187,7 +189,8 @@ def configure_logger(model, run_dir: Path, session: int) -> list[str]:
 
 
 def _status(run_dir: Path, state: str, **kw) -> None:
-    write_json(run_dir / "status.json", {"state": state, "time": time.strftime("%Y-%m-%d %H:%M:%S"), **kw})
+    write_json_atomic(run_dir / "status.json",
+                      {"state": state, "time": time.strftime("%Y-%m-%d %H:%M:%S"), **kw})
 
 
 def _say(msg: str) -> None:
@@ -205,7 +208,7 @@ def execute(plan: Plan, evaluate: bool = True) -> int:
     run_dir.mkdir(parents=True, exist_ok=True)
     sessions = sorted((run_dir / "logs").glob("session*")) if plan.resume else []
     session = len(sessions)
-    write_text(run_dir / "config.yaml", dump(cfg))
+    write_text_atomic(run_dir / "config.yaml", dump(cfg))
     cmd = {"argv": list(plan.command), "cwd": os.getcwd(), "python": sys.version.split()[0],
            "platform": platform.platform(), "time": time.strftime("%Y-%m-%d %H:%M:%S"),
            "resume": plan.resume is not None}
@@ -215,9 +218,10 @@ def execute(plan: Plan, evaluate: bool = True) -> int:
             history = json.loads((run_dir / "command.json").read_text())
         except (OSError, ValueError):
             history = []
-    write_json(run_dir / "command.json", [*history, cmd] if isinstance(history, list) else [cmd])
-    write_text(run_dir / "command.txt", "\n".join(" ".join(h["argv"]) for h in [*history, cmd]
-                                                  if isinstance(h, dict)) + "\n")
+    write_json_atomic(run_dir / "command.json",
+                      [*history, cmd] if isinstance(history, list) else [cmd])
+    write_text_atomic(run_dir / "command.txt", "\n".join(
+        " ".join(h["argv"]) for h in [*history, cmd] if isinstance(h, dict)) + "\n")
     _status(run_dir, "running", session=session)
     t_start = time.perf_counter()
     try:
@@ -277,7 +281,7 @@ def _setup(plan: Plan, session: int):
         else:
             d = cfg.demos
             demos = demos_mod.collect(d.episodes, d.seed, cfg.train_terrains, d.workers,
-                                      expert=dict(cfg.expert) or None, noise=d.noise)
+                                      expert=cfg.expert, noise=d.noise, env=cfg.env)
             _say(f"demonstrations: {demos.n_episodes} expert episodes ({len(demos)} steps; "
                  f"expert success {demos.n_episodes}/{demos.attempted}, "
                  f"{demos.steps_used} env steps in all)")
@@ -290,7 +294,7 @@ def _setup(plan: Plan, session: int):
     info = {"mode": cfg.warmstart, **w.apply(model, demos, cfg)}
     if cfg.bc.dagger_rounds > 0 and cfg.warmstart in ("bc", "bc+demos"):
         info["dagger"] = _dagger(model, cfg, demos, run_dir)
-    write_json(run_dir / "warmstart.json", info)
+    write_json_atomic(run_dir / "warmstart.json", info)
     if cfg.warmstart not in ("none", "residual"):
         save_model(model, run_dir / "warmstart_model.zip")
     save_checkpoint(model, run_dir, 0, {"phase": "warmstart"})
@@ -302,12 +306,12 @@ def _dagger(model, cfg: TrainConfig, demos, run_dir: Path) -> list[dict]:
     from agents.dagger import dagger
     from agents.envs import make_env
 
-    env = make_env(cfg.train_terrains)
+    env = make_env(cfg.train_terrains, env=cfg.env)
     b = cfg.bc
     data, log = dagger(model, env, demos, rounds=b.dagger_rounds, episodes=b.dagger_episodes,
                        beta=b.dagger_beta, seed=cfg.demos.seed + 100_000,
                        epochs=max(b.epochs // 2, 1), batch_size=b.batch_size, lr=b.lr,
-                       expert=cfg.expert_config(), ppo_log_std=b.ppo_log_std,
+                       expert=cfg.expert, ppo_log_std=b.ppo_log_std,
                        sac_log_std=b.sac_log_std)
     env.close()
     demos_mod.save(data, run_dir / "dagger_labels.npz")
@@ -355,8 +359,3 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
     if cfg.eval.every > 0 and (not curve.points or curve.points[-1]["steps"] < model.num_timesteps):
         curve.record(model.num_timesteps, model)
     return 0
-
-
-def run(cfg: TrainConfig, out: Path | None = None, resume: bool = False, command=()) -> int:
-    """Prepare (validate) and execute a run; :class:`UsageError` on bad input."""
-    return execute(prepare(cfg, out, resume, command))

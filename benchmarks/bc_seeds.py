@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+
 def clone_and_evaluate(demos, algo: str, seed: int, cfg, episodes: int, eval_seed: int) -> dict:
     """One BC seed: clone a fresh model, run it on the seeded tasks; the row of the table."""
     import numpy as np
@@ -37,7 +38,7 @@ def clone_and_evaluate(demos, algo: str, seed: int, cfg, episodes: int, eval_see
     from excav_gym.rules import RULES
 
     bc_cfg, kinds = cfg.bc, tuple(cfg.eval.terrains)
-    env = EnvFactory(tuple(cfg.train_terrains))()
+    env = EnvFactory(tuple(cfg.train_terrains), env=cfg.env)()
     model = make_model(algo, env, seed, warm=True, overrides=dict(cfg.algo_kwargs))
     t0 = time.perf_counter()
     res = clone(model, demos, epochs=bc_cfg.epochs, batch_size=bc_cfg.batch_size, lr=bc_cfg.lr,
@@ -46,7 +47,7 @@ def clone_and_evaluate(demos, algo: str, seed: int, cfg, episodes: int, eval_see
     env.close()
     eps = []
     for kind in kinds:
-        e = EnvFactory((kind,))()
+        e = EnvFactory((kind,), env=cfg.env)()
         agent = PolicyAgent(model, e)
         eps += [run_episode(agent, e, eval_seed + i) for i in range(episodes)]
         e.close()
@@ -97,8 +98,8 @@ def main(argv=None) -> int:
     import torch
 
     from agents import demos as demos_mod
-    from agents.checkpoints import write_json, write_text
     from agents.config import TrainConfig, load, to_dict
+    from excav_gym.fileio import write_json_atomic, write_text_atomic
 
     try:
         seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
@@ -123,8 +124,8 @@ def main(argv=None) -> int:
         result["rows"].append(row)
         print(f"seed {seed}: success {100 * row['success_rate']:.1f} %, cost {row['mean_cost']:.3f}"
               f" (rule 4 {row['cost_rule4']:.3f}, rule 7 {row['cost_rule7']:.3f})", flush=True)
-        write_json(a.out, result)
-        write_text(a.out.with_suffix(".md"), markdown(result))
+        write_json_atomic(a.out, result)
+        write_text_atomic(a.out.with_suffix(".md"), markdown(result))
     print(markdown(result))
     return 0
 

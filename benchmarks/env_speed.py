@@ -35,6 +35,7 @@ from tqdm import tqdm
 
 import excav_gym
 from excav_gym.bullet_bench import raw_step_bench
+from excav_gym.fileio import write_text_atomic
 
 ENV_ID = "ExcavGym/UR5Dig-v0"
 TARGETS = {
@@ -236,8 +237,7 @@ def main(argv: list[str] | None = None) -> int:
         "passed": passed,
     }
     out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(result, indent=2) + "\n")
+    write_text_atomic(out, json.dumps(result, indent=2) + "\n")
 
     rows = [
         (

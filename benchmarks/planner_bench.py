@@ -43,7 +43,7 @@ import numpy as np  # noqa: E402
 if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planners.result import write_json_atomic  # noqa: E402
+from excav_gym.fileio import write_json_atomic, write_text_atomic  # noqa: E402
 
 TARGETS = {
     "paper_success": 12,  # of the 12 conditions
@@ -270,7 +270,7 @@ def main(argv: list[str] | None = None) -> int:
         config["loadavg_now"] = list(os.getloadavg())
         data = {"config": config, "complete": done, "elapsed_s": time.time() - started,
                 "summary": groups, "results": records}
-        write_json_atomic(data, out)
+        write_json_atomic(out, data)
         return groups
 
     bar = tqdm(total=len(specs), desc="planner bench", unit="req", disable=args.no_progress)
@@ -298,9 +298,7 @@ def main(argv: list[str] | None = None) -> int:
     summary = save(True)
     text = table(summary, records)
     md = out.with_suffix(".md")
-    tmp = md.with_suffix(".md.tmp")
-    tmp.write_text(f"# Planner benchmark\n\n`{config['command']}`\n\n{text}\n")
-    os.replace(tmp, md)
+    write_text_atomic(md, f"# Planner benchmark\n\n`{config['command']}`\n\n{text}\n")
     print(text)
     print(f"\nwrote {out} and {md}")
     return 0

@@ -165,11 +165,11 @@ def main(argv=None) -> int:
         a.modes, a.seeds, a.timesteps, a.every = "none,bc+demos", "0", 400, 200
         a.curve_episodes, a.demo_episodes = 2, 2
     from agents import demos as demos_mod
-    from agents.checkpoints import write_json, write_text
     from agents.config import TrainConfig, from_mapping, load, merge, to_dict
     from agents.plots import learning_curves
     from agents.train import UsageError, execute, prepare
     from agents.warmstart import get
+    from excav_gym.fileio import write_json_atomic, write_text_atomic
 
     modes = [m for m in a.modes.split(",") if m]
     seeds = [int(s) for s in a.seeds.split(",") if s]
@@ -192,8 +192,8 @@ def main(argv=None) -> int:
     if demo_file is None and any(get(m, a.algo).needs_demos for m in modes):
         demo_file = runs_dir / f"demos-{stamp}.npz"
         d = demos_mod.collect(a.demo_episodes, base.demos.seed, base.train_terrains,
-                              base.demos.workers, expert=dict(base.expert) or None,
-                              noise=base.demos.noise)
+                              base.demos.workers, expert=base.expert,
+                              noise=base.demos.noise, env=base.env)
         demos_mod.save(d, demo_file)
     demo_steps = demos_mod.load(demo_file).steps_used if demo_file else 0  # dropped episodes too
     result = {"algo": a.algo, "threshold": THRESHOLD, "timesteps": a.timesteps,
@@ -223,11 +223,11 @@ def main(argv=None) -> int:
                 return code
             runs.append({**run_entry(run_dir), "wall_s": round(time.perf_counter() - t0, 1)})
             result["summary"] = summarise(runs, a.timesteps)
-            write_json(a.out, result)
+            write_json_atomic(a.out, result)
     result["summary"] = summarise(runs, a.timesteps)
-    write_json(a.out, result)
+    write_json_atomic(a.out, result)
     md = markdown(result["summary"])
-    write_text(a.out.with_suffix(".md"), f"# Sample efficiency ({a.algo})\n\n{md}\n")
+    write_text_atomic(a.out.with_suffix(".md"), f"# Sample efficiency ({a.algo})\n\n{md}\n")
     curves = {}
     for r in runs:
         curves[f"{r['mode']} (seed {r['seed']})"] = r["curve"]

@@ -2,16 +2,18 @@
 
 All lengths in metres, angles in radians, times in seconds. Every dataclass here is
 frozen and validates itself: a bad value raises ``ValueError`` naming the value and
-what is allowed. ``from_dict`` builds any of them from plain (YAML) mappings and
-rejects unknown keys.
+what is allowed (:mod:`excav_gym.validate`). :func:`~excav_gym.config_loader.from_dict`
+(re-exported here) builds any of them from plain (YAML) mappings and rejects unknown keys.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, TypeVar
+from typing import Any
+
+from excav_gym.config_loader import from_dict
+from excav_gym.validate import fail, interval, nonneg, positive
 
 JOINT_NAMES: tuple[str, ...] = (
     "shoulder_pan_joint",
@@ -25,11 +27,6 @@ JOINT_NAMES: tuple[str, ...] = (
 
 ACTIVE_JOINTS: tuple[int, ...] = (0, 1, 2, 3)
 """Indices of the four active joints: swing, boom, stick, bucket."""
-
-
-def _positive(name: str, value: float) -> None:
-    if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-        raise ValueError(f"{name}={value!r} is invalid: it must be a finite number > 0")
 
 
 @dataclass(frozen=True)
@@ -53,9 +50,9 @@ class BucketGeometry:
 
     def __post_init__(self) -> None:
         for name in ("width", "plate_length", "back_height", "volume", "plate_thickness", "mass"):
-            _positive(f"bucket.{name}", getattr(self, name))
+            positive(f"bucket.{name}", getattr(self, name))
         if len(self.mount_offset) != 2:
-            raise ValueError(f"bucket.mount_offset={self.mount_offset!r} must have 2 entries")
+            fail("bucket.mount_offset", self.mount_offset, "a pair (a, b) of numbers")
 
 
 @dataclass(frozen=True)
@@ -77,13 +74,13 @@ class RobotConfig:
     bucket: BucketGeometry = field(default_factory=BucketGeometry)
 
     def __post_init__(self) -> None:
-        _positive("velocity_cap", self.velocity_cap)
-        _positive("acceleration_limit", self.acceleration_limit)
+        positive("velocity_cap", self.velocity_cap)
+        positive("acceleration_limit", self.acceleration_limit)
         for lo, hi, name in zip(self.position_lower, self.position_upper, JOINT_NAMES, strict=False):
             if not lo < hi:
                 raise ValueError(f"position limits of {name}: lower={lo} must be < upper={hi}")
         for v, name in zip(self.velocity_limit, JOINT_NAMES, strict=False):
-            _positive(f"velocity_limit[{name}]", v)
+            positive(f"velocity_limit[{name}]", v)
 
     @property
     def vmax(self) -> tuple[float, ...]:
@@ -131,41 +128,19 @@ class RuleConfig:
             "entry_heading_cone",
             "exit_heading_cone",
         ):
-            v = getattr(self, name)
-            if not (0 < v <= math.pi / 2 + 1e-12):
-                raise ValueError(f"rules.{name}={v!r} is invalid: allowed (0, pi/2] rad")
+            interval(f"rules.{name}", getattr(self, name), 0.0, math.pi / 2 + 1e-12,
+                     lo_open=True, allowed="in (0, pi/2] rad")
         for name in ("surface_tol", "below_surface_eps"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"rules.{name}={v!r} is invalid: it must be finite and >= 0")
+            nonneg(f"rules.{name}", getattr(self, name))
         for name in ("turn_tol", "heading_turn_tol", "push_tol"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and -1.0 < v < 1.0):
-                raise ValueError(f"rules.{name}={v!r} is invalid: allowed (-1, 1)")
+            interval(f"rules.{name}", getattr(self, name), -1.0, 1.0, lo_open=True, hi_open=True)
 
 
-T = TypeVar("T")
-
-
-def from_dict(cls: type[T], data: dict[str, Any] | None) -> T:
-    """Build the frozen dataclass ``cls`` from a mapping; nested dataclasses recurse.
-
-    Unknown keys raise ``ValueError`` naming the key and the allowed ones.
-    """
-    data = dict(data or {})
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - set(fields))
-    if unknown:
-        raise ValueError(
-            f"unknown key {unknown[0]!r} for {cls.__name__}; allowed: {', '.join(sorted(fields))}"
-        )
-    kwargs: dict[str, Any] = {}
-    for name, value in data.items():
-        default = getattr(cls(), name) if name in fields else None  # type: ignore[call-arg]
-        if dataclasses.is_dataclass(default) and isinstance(value, dict):
-            kwargs[name] = from_dict(type(default), value)
-        elif isinstance(value, list):
-            kwargs[name] = tuple(value)
-        else:
-            kwargs[name] = value
-    return cls(**kwargs)
+__all__ = [
+    "ACTIVE_JOINTS",
+    "JOINT_NAMES",
+    "BucketGeometry",
+    "RobotConfig",
+    "RuleConfig",
+    "from_dict",
+]

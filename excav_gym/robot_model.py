@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import os
 import sysconfig
-import tempfile
 from functools import lru_cache
 from pathlib import Path
 
@@ -25,6 +24,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from excav_gym.config import BucketGeometry
+from excav_gym.fileio import write_text_atomic
 
 ASSETS = Path(__file__).resolve().parent / "assets"
 TEMPLATE = ASSETS / "ur5_bucket.urdf.in"
@@ -135,8 +135,5 @@ def urdf_path(bucket: BucketGeometry | None = None) -> str:
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"ur5_bucket_{digest}.urdf"
     if not path.exists():
-        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".urdf.tmp")
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
+        write_text_atomic(path, text)
     return str(path)

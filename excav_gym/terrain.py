@@ -36,6 +36,7 @@ import numpy as np
 from scipy import ndimage
 
 from excav_gym.plane import DigPlane
+from excav_gym.validate import finite, is_real, positive
 
 
 def _node_count(lo: float, hi: float, resolution: float) -> int:
@@ -88,23 +89,6 @@ _MAX_NODES = 50_000_000  # refuse grids that would not fit in memory comfortably
 _EDGE_TOL = 1e-9  # cells: points this close outside the edge still count as inside
 
 
-def _is_real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool | np.bool_)
-
-
-def _finite_real(name: str, value: object, allowed: str = "a finite number") -> float:
-    if not (_is_real(value) and math.isfinite(float(value))):  # type: ignore[arg-type]
-        raise ValueError(f"{name}={value!r} is invalid: it must be {allowed}")
-    return float(value)  # type: ignore[arg-type]
-
-
-def _positive(name: str, value: object) -> float:
-    v = _finite_real(name, value, "a finite number > 0")
-    if v <= 0:
-        raise ValueError(f"{name}={value!r} is invalid: it must be a finite number > 0")
-    return v
-
-
 @dataclass(frozen=True, eq=False, repr=False)
 class Heightmap:
     """Terrain heights on a regular grid of nodes in the world ``(x, y)`` plane.
@@ -144,14 +128,14 @@ class Heightmap:
             )
         arr.setflags(write=False)
 
-        res = _positive("resolution", self.resolution)
+        res = positive("resolution", self.resolution)
         try:
             o = np.asarray(self.origin)
         except (TypeError, ValueError):
             o = np.asarray(None)
         if (
             o.shape != (2,)
-            or not all(_is_real(v) for v in o.tolist())
+            or not all(is_real(v) for v in o.tolist())
             or not np.all(np.isfinite(o.astype(float)))
         ):
             raise ValueError(
@@ -316,14 +300,14 @@ def _grid(
     x_range: tuple[float, float], y_range: tuple[float, float], resolution: float
 ) -> tuple[tuple[float, float], np.ndarray, np.ndarray]:
     """Origin and world ``X, Y`` node coordinates ``[nx, ny]`` covering the ranges."""
-    res = _positive("resolution", resolution)
+    res = positive("resolution", resolution)
     counts = []
     for name, rng in (("x_range", x_range), ("y_range", y_range)):
         try:
             vals = tuple(rng)
         except TypeError:
             vals = ()
-        ok = len(vals) == 2 and all(_is_real(v) and math.isfinite(v) for v in vals)
+        ok = len(vals) == 2 and all(is_real(v) and math.isfinite(v) for v in vals)
         if not ok or not rng[1] > rng[0]:
             raise ValueError(
                 f"{name}={rng!r} is invalid: it must be two finite numbers (lo, hi), hi > lo (m)"
@@ -342,7 +326,7 @@ def _grid(
 
 
 def _slope_deg(name: str, deg: object) -> float:
-    d = _finite_real(name, deg, "a finite angle in degrees, -90 < deg < 90")
+    d = finite(name, deg, "a finite angle in degrees, -90 < deg < 90")
     if not -90.0 < d < 90.0:
         raise ValueError(f"{name}={deg!r} is invalid: it must be in degrees, -90 < deg < 90")
     return d
@@ -356,7 +340,7 @@ def flat(
     resolution: float = WORKSPACE.resolution,
 ) -> Heightmap:
     """Flat terrain at world height ``z`` (m) over ``x_range`` x ``y_range`` (m)."""
-    zf = _finite_real("z", z)
+    zf = finite("z", z)
     origin, gx, _ = _grid(x_range, y_range, resolution)
     return Heightmap(np.full(gx.shape, zf), origin, resolution)
 
@@ -374,9 +358,9 @@ def slope(
 
     Positive ``deg`` rises away from the robot; the surface is constant along ``y``.
     """
-    zf = _finite_real("z", z)
+    zf = finite("z", z)
     d = _slope_deg("deg", deg)
-    xr = _finite_real("x_ref", x_ref)
+    xr = finite("x_ref", x_ref)
     origin, gx, _ = _grid(x_range, y_range, resolution)
     return Heightmap(zf + math.tan(math.radians(d)) * (gx - xr), origin, resolution)
 
@@ -404,12 +388,12 @@ def smooth_random(
         raise ValueError(f"seed={seed!r} is invalid: it must be an integer >= 0")
     if seed < 0:
         raise ValueError(f"seed={seed!r} is invalid: it must be an integer >= 0")
-    bz = _finite_real("base_z", base_z)
-    amp = _finite_real("amplitude", amplitude, "a finite number >= 0 (m)")
+    bz = finite("base_z", base_z)
+    amp = finite("amplitude", amplitude, "a finite number >= 0 (m)")
     if amp < 0:
         raise ValueError(f"amplitude={amplitude!r} is invalid: it must be a finite number >= 0 (m)")
-    ls = _positive("length_scale", length_scale)
-    tilt = _finite_real("max_tilt_deg", max_tilt_deg, "in degrees, 0 <= max_tilt_deg < 90")
+    ls = positive("length_scale", length_scale)
+    tilt = finite("max_tilt_deg", max_tilt_deg, "in degrees, 0 <= max_tilt_deg < 90")
     if not 0.0 <= tilt < 90.0:
         raise ValueError(
             f"max_tilt_deg={max_tilt_deg!r} is invalid: it must be in degrees, "

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from excav_gym.fileio import atomic_write
 from excav_gym.plane import DigPlane
 from planners.request import PlanRequest
 from planners.result import PlanResult
@@ -124,14 +124,5 @@ def plot_plan(result: PlanResult, req: PlanRequest, path: str | os.PathLike[str]
     axj.set_ylabel("joint angle (rad)")
     axj.grid(True, alpha=0.3)
 
-    path.parent.mkdir(parents=True, exist_ok=True)
     fmt = path.suffix.lstrip(".").lower() or "png"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=f".{fmt}.tmp")
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format=fmt)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda f: fig.savefig(f, format=fmt))

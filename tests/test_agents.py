@@ -350,7 +350,7 @@ def test_config_yaml_unknown_keys_and_values(tmp_path):
         ("train_terrains: [moon]\n", "train_terrains"),
         ("cost_penalty: -1\n", "cost_penalty=-1.0 is invalid"),
         ("expert: {push_margin: 0.7}\n", "push_margin=0.7 is invalid"),
-        ("expert: {exit_heading_margin_deg: 40}\n", "exit_heading_margin_deg=40 is invalid"),
+        ("expert: {exit_heading_margin_deg: 40}\n", "exit_heading_margin_deg=40.0 is invalid"),
         ("demos: {noise: -0.1}\n", "demos.noise=-0.1 is invalid"),
     ]:
         p.write_text(text)

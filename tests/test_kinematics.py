@@ -300,7 +300,7 @@ def test_from_dict() -> None:
     assert config.from_dict(RuleConfig, None) == RuleConfig()
     with pytest.raises(ValueError, match="unknown key 'velocity_kap'"):
         config.from_dict(RobotConfig, {"velocity_kap": 0.5})
-    with pytest.raises(ValueError, match="unknown key 'depth'"):
+    with pytest.raises(ValueError, match="unknown key 'bucket.depth'"):
         config.from_dict(RobotConfig, {"bucket": {"depth": 0.1}})
     with pytest.raises(ValueError, match="velocity_cap"):
         config.from_dict(RobotConfig, {"velocity_cap": -1.0})

@@ -61,14 +61,14 @@ def test_include_checks_the_settings(tmp_path):
 
 
 def test_run_entry_reads_a_run_folder(tmp_path):
-    from agents.checkpoints import write_json, write_text
     from agents.config import TrainConfig, dump
+    from excav_gym.fileio import write_json_atomic, write_text_atomic
 
     d = tmp_path / "run"
     d.mkdir()
-    write_text(d / "config.yaml", dump(TrainConfig(warmstart="none", timesteps=200_000, seed=3)))
-    write_json(d / "learning_curve.json", _curve((0, 0.0), (150_000, 0.9)))
-    write_json(d / "status.json", {"state": "complete", "wall_s": 12.5})
+    write_text_atomic(d / "config.yaml", dump(TrainConfig(warmstart="none", timesteps=200_000, seed=3)))
+    write_json_atomic(d / "learning_curve.json", _curve((0, 0.0), (150_000, 0.9)))
+    write_json_atomic(d / "status.json", {"state": "complete", "wall_s": 12.5})
     e = se.run_entry(d)
     assert (e["mode"], e["seed"], e["timesteps"]) == ("none", 3, 200_000)
     assert e["steps_to_80"] == 150_000 and e["demo_steps"] == 0 and e["wall_s"] == 12.5

@@ -83,6 +83,22 @@ def test_tiny_run_produces_a_complete_run_folder(tiny):
     assert not list(run.rglob("*.tmp"))
 
 
+def test_run_folder_config_holds_env_and_expert_and_round_trips(tiny):
+    import yaml
+
+    from agents.config import TrainConfig, load, to_dict
+    from excav_gym.config_loader import from_dict
+    from excav_gym.envs.config import EnvConfig
+
+    stored = tiny["run"] / "config.yaml"
+    data = yaml.safe_load(stored.read_text())
+    assert data["env"] == to_dict(EnvConfig()) and data["env"]["task"]["soil"]
+    assert data["expert"] == to_dict(TrainConfig().expert)
+    cfg = load(stored)
+    assert cfg == load(tiny["cfg"])  # the resolved form of what was asked for
+    assert cfg.env == EnvConfig() and from_dict(TrainConfig, to_dict(cfg)) == cfg
+
+
 def test_resume_continues_from_the_latest_checkpoint(tiny):
     run = tiny["base"] / "resumed"
     shutil.copytree(tiny["run"], run)

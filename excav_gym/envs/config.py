@@ -12,29 +12,11 @@ from dataclasses import dataclass, field
 from excav_gym.config import RobotConfig, RuleConfig
 from excav_gym.soil import SoilRandomization
 from excav_gym.terrain import WORKSPACE
+from excav_gym.validate import fail, int_min, interval, is_finite, nonneg, one_of, pair, positive
 
 PHYSICS_HZ = 240.0
 REWARD_MODES = ("dense", "sparse")
 TERRAIN_KINDS = ("flat", "slope", "random")
-
-
-def _range(name: str, rng: tuple[float, float], lo: float = -math.inf, hi: float = math.inf):
-    ok = (
-        isinstance(rng, tuple | list)
-        and len(rng) == 2
-        and all(isinstance(v, int | float) and math.isfinite(v) for v in rng)
-        and lo <= rng[0] <= rng[1] <= hi
-    )
-    if not ok:
-        raise ValueError(
-            f"{name}={rng!r} is invalid: a pair (lo, hi) of finite numbers with "
-            f"{lo} <= lo <= hi <= {hi} is required"
-        )
-
-
-def _nonneg(name: str, v: float) -> None:
-    if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
-        raise ValueError(f"{name}={v!r} is invalid: a finite number >= 0 is required")
 
 
 @dataclass(frozen=True)
@@ -58,13 +40,12 @@ class RewardWeights:
 
     def __post_init__(self) -> None:
         for name in ("progress", "overfill", "success", "failure", "time", "effort", "cost"):
-            _nonneg(f"reward.{name}", getattr(self, name))
+            nonneg(f"reward.{name}", getattr(self, name))
 
     @classmethod
     def for_mode(cls, mode: str, cost: float = 0.0) -> RewardWeights:
         """Default weights of ``mode``: ``dense`` (all terms) or ``sparse`` (success only)."""
-        if mode not in REWARD_MODES:
-            raise ValueError(f"reward_mode={mode!r} is invalid; allowed: {', '.join(REWARD_MODES)}")
+        one_of("reward_mode", mode, REWARD_MODES)
         if mode == "sparse":
             return cls(progress=0.0, overfill=0.0, failure=0.0, time=0.0, effort=0.0, cost=cost)
         return cls(cost=cost)
@@ -105,29 +86,27 @@ class TaskConfig:
     def __post_init__(self) -> None:
         w = self.terrain_weights
         if not (
-            len(w) == len(TERRAIN_KINDS)
-            and all(isinstance(v, int | float) and math.isfinite(v) and v >= 0 for v in w)
+            isinstance(w, tuple | list)
+            and len(w) == len(TERRAIN_KINDS)
+            and all(is_finite(v) and v >= 0 for v in w)
             and sum(w) > 0
         ):
-            raise ValueError(
-                f"terrain_weights={w!r} is invalid: {len(TERRAIN_KINDS)} finite weights >= 0 "
-                f"(for {', '.join(TERRAIN_KINDS)}) with a positive sum"
-            )
-        _range("flat_z", self.flat_z, -0.3, 0.2)
-        _range("slope_z", self.slope_z, -0.3, 0.2)
-        _range("slope_deg", self.slope_deg, -30.0, 30.0)
-        _range("random_z", self.random_z, -0.3, 0.2)
-        _range("random_amplitude", self.random_amplitude, 0.0, 0.1)
-        _range("start_x", self.start_x, 0.3, 1.0)
-        _range("swing", self.swing, -math.pi, math.pi)
-        _range("start_clearance", self.start_clearance, 0.0, 0.3)
-        _range("start_heading_deg", self.start_heading_deg, -270.0, 90.0)
-        _range("target_lo", self.target_lo, 0.0)
+            fail("terrain_weights", w, f"{len(TERRAIN_KINDS)} finite weights >= 0 "
+                 f"(for {', '.join(TERRAIN_KINDS)}) with a positive sum")
+        pair("flat_z", self.flat_z, -0.3, 0.2)
+        pair("slope_z", self.slope_z, -0.3, 0.2)
+        pair("slope_deg", self.slope_deg, -30.0, 30.0)
+        pair("random_z", self.random_z, -0.3, 0.2)
+        pair("random_amplitude", self.random_amplitude, 0.0, 0.1)
+        pair("start_x", self.start_x, 0.3, 1.0)
+        pair("swing", self.swing, -math.pi, math.pi)
+        pair("start_clearance", self.start_clearance, 0.0, 0.3)
+        pair("start_heading_deg", self.start_heading_deg, -270.0, 90.0)
+        pair("target_lo", self.target_lo, 0.0)
         for name in ("random_length_scale", "target_width", "random_tilt_deg"):
-            _nonneg(name, getattr(self, name))
-        if not 0 <= self.min_fill <= 1:
-            raise ValueError(f"min_fill={self.min_fill!r} is invalid: allowed [0, 1]")
-        _nonneg("joint_limit_margin", self.joint_limit_margin)
+            nonneg(name, getattr(self, name))
+        interval("min_fill", self.min_fill, 0.0, 1.0)
+        nonneg("joint_limit_margin", self.joint_limit_margin)
 
 
 @dataclass(frozen=True)
@@ -165,26 +144,19 @@ class EnvConfig:
 
     def __post_init__(self) -> None:
         for name in ("substeps", "horizon", "profile_points", "swept_slices", "solver_iterations"):
-            v = getattr(self, name)
-            if not (isinstance(v, int) and v >= 1):
-                raise ValueError(f"{name}={v!r} is invalid: an integer >= 1 is required")
-        if len(self.profile_range) != 2:
-            raise ValueError(f"profile_range={self.profile_range!r}: (behind, ahead) m required")
-        for v in self.profile_range:
-            _nonneg("profile_range", v)
-        _range("grid_x", self.grid_x)
-        _range("grid_y", self.grid_y)
-        _range("height_range", self.height_range)
-        if not self.grid_resolution > 0:
-            raise ValueError(f"grid_resolution={self.grid_resolution!r} must be > 0 m")
+            int_min(name, getattr(self, name), 1)
+        r = self.profile_range
+        if not (isinstance(r, tuple | list) and len(r) == 2 and all(is_finite(v) and v >= 0
+                                                                     for v in r)):
+            fail("profile_range", r, "a pair (behind, ahead) of finite distances >= 0 (m)")
+        pair("grid_x", self.grid_x)
+        pair("grid_y", self.grid_y)
+        pair("height_range", self.height_range)
+        positive("grid_resolution", self.grid_resolution, "a finite number > 0 (m)")
         for name in ("sync_tol", "min_speed"):
-            _nonneg(name, getattr(self, name))
+            nonneg(name, getattr(self, name))
 
     @property
     def dt(self) -> float:
         """Control period (s): ``substeps`` physics steps of 1/240 s."""
         return self.substeps / PHYSICS_HZ
-
-    @property
-    def control_hz(self) -> float:
-        return PHYSICS_HZ / self.substeps

@@ -15,6 +15,7 @@ rad, rates per s. ``m`` samples, ``P`` arm points, ``nx`` decision entries.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import cached_property
 from typing import Protocol
 
@@ -181,13 +182,15 @@ class Evaluation:
         return val @ self.Q, linear_jac(val, dval, self.Q, self.layout)
 
     def limit_groups(self) -> list[np.ndarray]:
-        mode = self.s.aggregate_limits
-        if mode == "all":
-            return [np.arange(self.m)]
-        if mode == "segment":
-            seg = self.w.seg
-            return [np.flatnonzero(seg == i) for i in range(self.layout.n)]
-        return [np.array([i]) for i in range(self.m)]
+        return LIMIT_GROUPS[self.s.aggregate_limits](self)
+
+
+LIMIT_GROUPS: dict[str, Callable[[Evaluation], list[np.ndarray]]] = {
+    "all": lambda ev: [np.arange(ev.m)],
+    "segment": lambda ev: [np.flatnonzero(ev.w.seg == i) for i in range(ev.layout.n)],
+    "none": lambda ev: [np.array([i]) for i in range(ev.m)],
+}
+"""``Setting.aggregate_limits`` -> the optimizer's sample groups (one joint-limit row each)."""
 
 
 class DenseSamples:

@@ -7,7 +7,7 @@ values outside the grid (a point on a cell border belongs to the cell on its ``+
 
 Implementations:
 
-* :class:`excav_gym.terrain.Heightmap` -- the reference (numpy arrays, broadcasting;
+* :class:`excav_gym.heightmap.Heightmap` -- the reference (numpy arrays, broadcasting;
   also :class:`TerrainGradientQuery`);
 * :class:`excav_gym.envs.surface.Surface` (one float point, ``math``) and
   :class:`excav_gym.envs.surface.HeightQuery` (arrays) -- the environment's fast paths on

@@ -1,6 +1,6 @@
 """Fast bilinear queries on a node-height array (the environment's hot path).
 
-The same surface as :class:`excav_gym.terrain.Heightmap` (bilinear between nodes, clamped
+The same surface as :class:`excav_gym.heightmap.Heightmap` (bilinear between nodes, clamped
 to the edge values outside the grid, a point on a cell border belongs to the cell on its
 ``+x``/``+y`` side, the last row/column to the last cell), for a single point with
 ``math`` and for a handful of points with lean numpy. It reads a live array, so it

@@ -2,7 +2,7 @@
 
 Frame: the world frame (UR5 base): ``x`` forward away from the robot, ``y`` to the
 robot's left, ``z`` up. Metres, seconds, kilograms, newtons. The terrain is a
-:class:`~excav_gym.terrain.Heightmap` grid of nodes; node ``[i, j]`` stands for a square
+:class:`~excav_gym.heightmap.Heightmap` grid of nodes; node ``[i, j]`` stands for a square
 cell of area ``resolution**2`` centred on it, so the terrain volume is
 ``heights.sum() * cell_area`` (relative to ``z = 0``).
 

@@ -9,12 +9,12 @@ from typing import Any
 import numpy as np
 
 from excav_gym.config import BucketGeometry
+from excav_gym.heightmap import Heightmap
 from excav_gym.plane import DigPlane
 from excav_gym.soil.capacity import capacity_table
 from excav_gym.soil.fee import bucket_force, fee_table
 from excav_gym.soil.params import SoilParams, is_finite_number
 from excav_gym.soil.query import NodeQuery
-from excav_gym.terrain import Heightmap
 
 _PUSH_TOL = 1e-6  # |t . n_int| below this counts as edge-first (pure penetration)
 _RELAX_RATE = 0.25  # share of a neighbour pair's excess difference moved per axis and step

@@ -9,7 +9,7 @@ class NodeQuery:
     """:class:`~excav_gym.terrain_query.TerrainQuery` on a node array ``heights [nx, ny]``
     (m) with node ``[0, 0]`` at world ``origin`` (m) and cell size ``resolution`` (m).
 
-    The same operations as :meth:`excav_gym.terrain.Heightmap.height` (grid coordinate by
+    The same operations as :meth:`excav_gym.heightmap.Heightmap.height` (grid coordinate by
     division, clamping, cell choice, bilinear form), so the same numbers, for one float
     point in plain floats. ``frozen=True``: the array never changes and its rows become
     lists on first read (fast scalar reads; converting all of them would cost ~0.1 ms a

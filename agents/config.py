@@ -144,7 +144,7 @@ class ExpertConfig:
     exit direction is the tip's over the plan's last this many metres;
     ``lift_heading_deg``/``lift_turn``: the heading the lift turns to
     (clockwise only) and over how many metres; ``clearance``: the arm clearance (m) a
-    plan must keep above the terrain at each of ``env.poser.names`` (elbow, wrist 1,
+    plan must keep above the terrain at each of ``env.clearance_names`` (elbow, wrist 1,
     wrist 3, flange: the PyBullet meshes reach further than the clearance spheres, and
     digging piles soil up), else the next entry point is tried (and the plan with the
     best margin used when none keeps it); ``push_margin``/``exit_heading_margin_deg``: rule 5

@@ -85,7 +85,7 @@ def zero_output(model, sac_log_std: float = -2.0) -> list[str]:
     Returns the names of the zeroed layers."""
     import torch
 
-    from agents.bc import algo_kind
+    from agents.algos import algo_kind
 
     kind = algo_kind(model)
     if kind == "td3":

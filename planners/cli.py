@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--vmax", type=float, default=None, help="joint velocity cap (rad/s)")
     plan.add_argument("--finish-time", type=float, default=None, help="fixed total time (s)")
     plan.add_argument("--seed", type=int, default=0)
+    plan.add_argument("--solver", default="slsqp",
+                      help="one-stage NLP backend: slsqp (default) | ipopt (CasADi, experimental)")
     plan.add_argument("--waypoints", type=int, default=None, help="number of segments n")
     plan.add_argument("--starts", type=int, default=None, help="maximum multi-starts")
     plan.add_argument("--out", required=True, help="PLAN.json to write")
@@ -73,7 +75,7 @@ def run_plan(args: argparse.Namespace) -> int:
         kw["n_starts"] = args.starts
     req = PlanRequest.from_spec(
         args.terrain, start_x=args.start_x, kbf=args.kbf, objective=args.objective,
-        vmax=args.vmax, finish_time=args.finish_time, seed=args.seed, **kw,
+        vmax=args.vmax, finish_time=args.finish_time, seed=args.seed, solver=args.solver, **kw,
     )
     result = get_method(args.method)(req)
     result.write_json(args.out)

@@ -48,6 +48,33 @@ class Attempt:
     message: str
 
 
+PAPER_DT_INIT = 2.0
+"""The paper's initial trajectories: every interval 2 s (s); the IPOPT time objective's start."""
+
+
+def attempt_ipopt(req: PlanRequest, setting: Setting, x0: np.ndarray) -> Attempt:
+    """One IPOPT solve of the request's own objective from ``x0`` (no feasibility phase, no
+    warm start, no time rescaling), the dense check, and one re-solve on twice the samples
+    when the optimizer's samples passed but the dense check did not."""
+    from planners.casadi_nlp import nlp_for
+    from planners.problem.solve import variable_bounds
+
+    layout = Layout(req.n_segments)
+    checker = check_setting(setting, req)
+    fixed = req.finish_time is not None
+    bounds = variable_bounds(setting, layout, req)
+    per_segment, x, it, ok, msg = req.per_segment, x0, 0, False, ""
+    for per_segment in (req.per_segment, 2 * req.per_segment):
+        nlp = nlp_for(setting, layout.n, per_segment, req.objective, fixed, max_iter=req.max_iter)
+        x, it_k, ok, msg = nlp.solve(setting, x, bounds, req.finish_time)
+        it += it_k
+        chk = _check_x(checker, req, layout, x)
+        if chk.ok or not ok:
+            break
+    f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
+    return Attempt(x, f, it, ok, chk, msg)
+
+
 def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt:
     """One optimisation from ``x0`` followed by the dense check (refining once if needed)."""
     layout = Layout(req.n_segments)
@@ -145,19 +172,26 @@ def plan(req: PlanRequest) -> PlanResult:
     rng = np.random.default_rng(req.seed)
     attempts: list[Attempt] = []
     errors: list[str] = []
+    ipopt = req.solver == "ipopt"
+    dt_init = req.dt_init
+    if ipopt and dt_init is None and req.objective == "time":
+        dt_init = PAPER_DT_INIT
     for _ in range(req.n_starts):
         try:
-            x0 = initial_guess(setting, layout, rng, req.dt_init)
+            x0 = initial_guess(setting, layout, rng, dt_init)
         except ValueError as err:
             errors.append(str(err))
             continue
-        attempts.append(attempt(req, setting, x0))
+        attempts.append(attempt_ipopt(req, setting, x0) if ipopt else attempt(req, setting, x0))
         if sum(a.check.ok for a in attempts) >= req.min_feasible:
             break
     total_it = sum(a.iterations for a in attempts)
     feasible = [a for a in attempts if a.check.ok]
     elapsed = time.perf_counter() - t0
     extra = {"starts": len(attempts), "feasible_starts": len(feasible)}
+    if ipopt:
+        extra["solver"] = "ipopt"
+        extra["unconverged_starts"] = sum(not a.optimizer_ok for a in attempts)
     if feasible:
         best = min(feasible, key=lambda a: a.objective)
         status, msg = "success", f"feasible plan found ({len(feasible)}/{len(attempts)} starts)"

@@ -8,6 +8,9 @@ from dataclasses import dataclass, field
 from excav_gym.config import RobotConfig, RuleConfig
 from excav_gym.terrain import Heightmap, parse_spec
 
+SOLVERS = ("slsqp", "ipopt")
+"""NLP backends of the one-stage method: SciPy SLSQP (default) or IPOPT through CasADi."""
+
 
 @dataclass(frozen=True)
 class PlanRequest:
@@ -20,7 +23,7 @@ class PlanRequest:
     ``n_segments``: spline segments (``n``, waypoints ``n + 1``); ``per_segment``:
     optimizer samples per segment; ``dt_init``: initial intervals (s) or ``None`` for
     automatic; ``n_starts``: maximum multi-starts; ``min_feasible``: stop after this many
-    feasible results; ``seed``: multi-start seed.
+    feasible results; ``seed``: multi-start seed. ``solver``: one of :data:`SOLVERS`.
     """
 
     terrain: Heightmap
@@ -43,8 +46,11 @@ class PlanRequest:
     robot: RobotConfig = field(default_factory=RobotConfig)
     rules: RuleConfig = field(default_factory=RuleConfig)
     n_slices: int = 5
+    solver: str = "slsqp"
 
     def __post_init__(self) -> None:
+        if self.solver not in SOLVERS:
+            raise ValueError(f"solver={self.solver!r} is unknown; allowed: {', '.join(SOLVERS)}")
         lo, hi = self.kbf
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0 or lo > hi:
             raise ValueError(f"kbf=({lo}, {hi}) is invalid: need 0 < lo <= hi")

@@ -24,6 +24,11 @@ STALL_RTOL = 1e-3
 """The trust-region loop stops once a feasible step improves the objective by less."""
 
 
+def variable_bounds(setting: Setting, layout: Layout, req: PlanRequest) -> np.ndarray:
+    """Bounds ``[nx, 2]`` of the decision vector (every NLP backend uses these)."""
+    return np.array(_bounds(setting, layout, req), dtype=float)
+
+
 def _bounds(setting: Setting, layout: Layout, req: PlanRequest) -> list[tuple[float, float]]:
     qb = list(zip(setting.q_lower, setting.q_upper, strict=True)) * (layout.n + 1)
     return qb + [tuple(req.dt_bounds)] * layout.n

@@ -1,0 +1,75 @@
+"""The CasADi/IPOPT backend: its symbolic mirrors equal the numpy owners, and it plans."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from excav_gym.config import RobotConfig, RuleConfig
+from excav_gym.kinematics import load_arm
+from excav_gym.rules import evaluate_rules, path_samples
+from planners import casadi_nlp as cn
+from planners.request import PlanRequest
+from planners.spline import spline_weights_at_fractions
+
+
+def test_rule_mirror_equals_rules_registry() -> None:
+    rng = np.random.default_rng(0)
+    m, cfg = 12, RuleConfig()
+    P, H = ca.MX.sym("p", m, 2), ca.MX.sym("h", m, 2)
+    Z, S = ca.MX.sym("z", m), ca.MX.sym("s", m)
+    g = cn.rule_margins(P, cn.path_translations(P), H, Z, S, cfg)
+    f = ca.Function("f", [P, H, Z, S], [g[k] for k in sorted(g)])
+    for _ in range(5):
+        p = rng.normal(size=(m, 2)) * 0.05
+        ang = rng.uniform(-3, 3, m)
+        h = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        z, s = rng.normal(size=m) * 0.02, rng.normal(size=m) * 0.2
+        ref = evaluate_rules(path_samples(p, h, z, s), cfg)
+        for k, out in zip(sorted(g), f(p, h, z, s), strict=True):
+            np.testing.assert_allclose(np.asarray(out).ravel(), ref[k].g, atol=1e-12, err_msg=k)
+
+
+def test_spline_mirror_equals_numpy_spline() -> None:
+    rng = np.random.default_rng(1)
+    n = 6
+    q, dt = rng.normal(size=(n + 1, 3)), rng.uniform(0.3, 2.0, n)
+    seg, tau = cn.sample_fractions(n, 5)
+    Q, D = ca.MX.sym("q", n + 1, 3), ca.MX.sym("dt", n)
+    f = ca.Function("s", [Q, D], list(cn.spline_samples(Q, D, seg, tau)))
+    w = spline_weights_at_fractions(dt, seg, tau, derivatives=False)
+    for out, ref in zip(f(q, dt), (w.pos, w.vel, w.acc, w.jerk), strict=True):
+        np.testing.assert_allclose(np.asarray(out), ref @ q, atol=1e-9, rtol=1e-9)
+
+
+def test_tip_rates_are_the_tip_velocity() -> None:
+    arm = load_arm(RobotConfig())
+    rng = np.random.default_rng(2)
+    q, qd = rng.uniform(-1, 1, (4, 3)), rng.normal(size=(4, 3))
+    Q, V = ca.MX.sym("q", 4, 3), ca.MX.sym("v", 4, 3)
+    f = ca.Function("r", [Q, V], [cn.tip_rates(arm, Q, V), cn.arm_points(arm, Q, (arm.tip,))[0]])
+    rate, tip = (np.asarray(a) for a in f(q, qd))
+    q4 = np.concatenate([np.zeros((4, 1)), q], axis=1)
+    p, jac = arm.point_rz_jacobian(q4, arm.tip)
+    np.testing.assert_allclose(tip, p, atol=1e-12)
+    np.testing.assert_allclose(rate, np.einsum("kab,kb->ka", jac[:, :, 1:], qd), atol=1e-12)
+
+
+@pytest.mark.parametrize("objective", ["time", "length"])
+def test_ipopt_plans_pass_the_dense_check(objective: str) -> None:
+    from planners.one_stage import plan
+
+    req = PlanRequest.from_spec("flat:0", start_x=0.65, kbf=(1.5, 2.0), objective=objective,
+                                vmax=0.3, solver="ipopt", n_starts=2)
+    res = plan(req)
+    assert res.extra["solver"] == "ipopt"
+    assert res.status == "success", res.message
+    assert res.max_violation <= 1e-3
+    lo, hi = req.kbf
+    assert lo <= res.kbf <= hi
+
+
+def test_unknown_solver_is_one_line_error() -> None:
+    with pytest.raises(ValueError, match="solver='cplex' is unknown; allowed: slsqp, ipopt"):
+        PlanRequest.from_spec("flat:0", start_x=0.65, kbf=(1.5, 2.0), solver="cplex")

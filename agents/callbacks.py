@@ -219,3 +219,49 @@ class ActorGuard(BaseCallback):
 
     def _on_step(self) -> bool:
         return True
+
+
+EPISODE_SUMS = ("cost", *(f"cost_rule{k}" for k in range(1, 9)))
+"""Per-step info keys summed over an episode by :class:`EnvMetrics`."""
+EPISODE_FINALS = ("kbf", "excavated_volume")
+"""Info keys taken from an episode's last step by :class:`EnvMetrics`."""
+
+
+class EnvMetrics(BaseCallback):
+    """The environment's own episode metrics in the run's logger (CSV and TensorBoard):
+    at each episode end ``env/success`` (``is_success``), ``env/cost`` and
+    ``env/cost_rule1`` .. ``env/cost_rule8`` (the step costs summed over the episode),
+    ``env/kbf`` and ``env/excavated_volume`` (m^3, the last step's), as means over the
+    episodes since the last dump (``logger.record_mean``), and ``env/episodes``. The
+    logger is dumped once more at the end of training, so a run shorter than SB3's log
+    interval still writes them. It only reads ``infos``: training is unchanged."""
+
+    def __init__(self):
+        super().__init__()
+        self.sums: list[dict[str, float]] = []
+        self.episodes = 0
+
+    def _on_training_start(self) -> None:
+        self.sums = [dict.fromkeys(EPISODE_SUMS, 0.0) for _ in range(self.training_env.num_envs)]
+
+    def _on_step(self) -> bool:
+        infos, dones = self.locals.get("infos", ()), self.locals.get("dones", ())
+        for i, (info, done) in enumerate(zip(infos, dones, strict=False)):
+            acc = self.sums[i]
+            for k in EPISODE_SUMS:
+                acc[k] += float(info.get(k, 0.0))
+            if done:
+                self.episodes += 1
+                self.logger.record_mean("env/success", float(bool(info.get("is_success"))))
+                for k in EPISODE_SUMS:
+                    self.logger.record_mean(f"env/{k}", acc[k])
+                for k in EPISODE_FINALS:
+                    if k in info:
+                        self.logger.record_mean(f"env/{k}", float(info[k]))
+                self.logger.record("env/episodes", self.episodes)
+                self.sums[i] = dict.fromkeys(EPISODE_SUMS, 0.0)
+        return True
+
+    def _on_training_end(self) -> None:
+        if self.episodes:
+            self.logger.dump(self.num_timesteps)

@@ -11,9 +11,9 @@ leaves every earlier run folder untouched; :func:`execute` then runs it:
 3. the model and its warm start (:mod:`agents.warmstart`), saved as
    ``warmstart_model.zip`` and as the step-0 checkpoint;
 4. RL with a tqdm bar, atomic checkpoints every ``checkpoint_every`` steps, a learning
-   curve (``learning_curve.json``), CSV logs (and TensorBoard when installed) in
-   ``logs/``; Ctrl-C saves a checkpoint and returns 130; ``--resume`` continues from
-   the newest checkpoint;
+   curve (``learning_curve.json``), CSV and TensorBoard logs in ``logs/`` (SB3's and
+   the env's own metrics: :class:`agents.callbacks.EnvMetrics`); Ctrl-C saves a
+   checkpoint and returns 130; ``--resume`` continues from the newest checkpoint;
 5. ``final_model.zip`` and the evaluation against the planner (``evaluation/``), whose
    table is printed.
 """
@@ -324,7 +324,7 @@ def _dagger(model, cfg: TrainConfig, demos, run_dir: Path) -> list[dict]:
 def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
     from stable_baselines3.common.callbacks import CallbackList
 
-    from agents.callbacks import ActorGuard, Checkpointer, LearningCurve, ProgressBar
+    from agents.callbacks import ActorGuard, Checkpointer, EnvMetrics, LearningCurve, ProgressBar
 
     cfg, run_dir = plan.cfg, plan.run_dir
     curve = LearningCurve(CurveEvaluator(cfg), cfg.eval.every, run_dir / "learning_curve.json",
@@ -338,7 +338,7 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
         _say(f"already trained for {model.num_timesteps} >= {cfg.timesteps} steps")
         return 0
     cbs = [ProgressBar(cfg.timesteps, model.num_timesteps),
-           Checkpointer(run_dir, cfg.checkpoint_every), curve]
+           Checkpointer(run_dir, cfg.checkpoint_every), curve, EnvMetrics()]
     b = cfg.bc
     if cfg.algo in ("sac", "td3") and cfg.warmstart != "none":
         alpha = b.reg_alpha if demos is not None else 0.0

@@ -176,3 +176,34 @@ def test_bad_input_exit_2_one_line_and_runs_untouched(tiny, args, message):
     assert "Traceback" not in r.stderr
     assert not (base / "new_run").exists()
     assert {d: tree_digest(d) for d in (run, broken)} == before
+
+
+def _scalars(folder: Path) -> dict[str, list[float]]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    out: dict[str, list[float]] = {}
+    for f in sorted(folder.rglob("events.out.tfevents.*")):
+        acc = EventAccumulator(str(f))
+        acc.Reload()
+        for tag in acc.Tags()["scalars"]:
+            out.setdefault(tag, []).extend(e.value for e in acc.Scalars(tag))
+    return out
+
+
+def test_run_folder_has_tensorboard_events_with_the_env_metrics(tiny):
+    pytest.importorskip("tensorboard")
+    logs = tiny["run"] / "logs" / "session0"
+    assert list(logs.glob("events.out.tfevents.*")), "no TensorBoard event file"
+    tags = _scalars(logs)
+    keys = ["success", "cost", *(f"cost_rule{k}" for k in range(1, 9)), "kbf",
+            "excavated_volume"]
+    for k in keys:
+        assert f"env/{k}" in tags, (k, sorted(tags))
+    assert all(v in (0.0, 1.0) or 0.0 < v < 1.0 for v in tags["env/success"])
+    total = tags["env/cost"][-1]
+    parts = sum(tags[f"env/cost_rule{k}"][-1] for k in range(1, 9))
+    assert total == pytest.approx(parts, rel=1e-5, abs=1e-6)
+    assert tags["env/episodes"][-1] >= 1
+    assert any(t.startswith("train/") for t in tags)  # SB3's own beside the env's
+    header = (logs / "progress.csv").read_text().splitlines()[0]
+    assert "env/cost_rule8" in header  # the CSV holds them too

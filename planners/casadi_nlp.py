@@ -16,6 +16,21 @@ entry point, K_bf band, joint caps, fixed finish time) is an NLP *parameter*, so
 built solver serves every request with the same segment count, sampling, objective,
 rules and terrain grid (cached per process): an expert that replans pays the build once.
 
+Where this formulation differs from the SLSQP backend's (both are judged by the same
+dense check): the tip translations of the rules are the tip velocity at each sample (the
+tip jerk at both ends, where the spline starts and stops at rest: the limit direction of
+a dense forward difference), not differences of neighbouring samples, which are tiny and
+ill-conditioned next to the ends; rule 5's "below the surface" selection is a smooth gate
+(:func:`_gate`) instead of a discontinuous mask; the swept volume's ``max(depth, 0)`` is
+smoothed over ``SMOOTH_DEPTH``; joint limits are one row per sample (no KS aggregation).
+
+Status (measured, see docs/design.md and the issue notes): IPOPT reaches the paper's
+minimum-time region quickly but, with rule 5 in the problem, rarely meets its own
+convergence test; ``solve`` then returns the best iterate that satisfied every
+constraint of this NLP (tracked by an iteration callback), reported as not converged.
+Without rule 5 the same NLP converges in 40-80 iterations. Experimental: ``--solver
+ipopt``; SLSQP stays the default.
+
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,
 ``cross(a, b) = a_r b_z - a_z b_r``.
 """
@@ -118,6 +133,12 @@ def tip_rates(arm: PlanarArm, q, qdot):
     return out
 
 
+def _gate(d):
+    """Smooth 'below the surface' weight of rule 5 for depths ``d`` (m) past the rule's
+    epsilon: 0 above, ``max(d, 0) / 1 cm`` below (smoothed over ``SMOOTH_DEPTH``)."""
+    return _smooth_max0(d, SMOOTH_DEPTH) / 0.01
+
+
 def _unit(v):
     n = ca.sqrt(ca.sum2(v * v))
     return v / ca.repmat(ca.fmax(n, _EPS), 1, 2)
@@ -130,7 +151,8 @@ def _cross(a, b):
 def rule_margins(p, t, h, z, slope, cfg: RuleConfig, smooth: bool = False) -> dict[str, ca.MX]:
     """The eight rules' margins ``g`` (<= 0 satisfied) as CasADi expressions; a mirror of
     :data:`excav_gym.rules.RULES` on tips ``p``, translations ``t``, headings ``h``
-    (``[m, 2]``), surface height ``z`` and slope ``slope`` (``[m]``)."""
+    (``[m, 2]``), surface height ``z`` and slope ``slope`` (``[m]``). ``smooth``: rule 5's
+    mask becomes the smooth gate :func:`_gate` times the margin (the optimizer's form)."""
     m = p.shape[0]
     nrm = ca.horzcat(-slope, ca.MX.ones(m, 1)) / ca.repmat(ca.sqrt(1.0 + slope * slope), 1, 2)
     e0, e1 = p[0, 1] - z[0], p[m - 1, 1] - z[m - 1]
@@ -142,7 +164,7 @@ def rule_margins(p, t, h, z, slope, cfg: RuleConfig, smooth: bool = False) -> di
         "rule3": math.cos(cfg.exit_translation_cone) - ca.dot(u[m - 1, :], nrm[m - 1, :]),
         "rule4": _cross(u[:-1, :], u[1:, :]) - cfg.turn_tol,
         "rule5": ca.if_else(below, -_cross(u, h) - cfg.push_tol, -1.0)
-        if not smooth else _smooth_max0(z - p[:, 1] - cfg.below_surface_eps, SMOOTH_DEPTH) / 0.01
+        if not smooth else _gate(z - p[:, 1] - cfg.below_surface_eps)
         * (-_cross(u, h) - cfg.push_tol),
         "rule6": math.cos(cfg.entry_heading_cone) + ca.dot(h[0, :], nrm[0, :]),
         "rule7": math.cos(cfg.exit_heading_cone) - h[m - 1, 1],

@@ -52,7 +52,7 @@ from pybullet_utils.bullet_client import BulletClient
 from excav_gym.bullet_assets import visual_urdf
 from excav_gym.config import ACTIVE_JOINTS, JOINT_NAMES, RobotConfig
 from excav_gym.robot_model import BUCKET_LINK, HEEL_FRAME, TIP_FRAME, urdf_path
-from excav_gym.terrain import GridSpec
+from excav_gym.terrain import HEIGHT_RANGE, GridSpec
 
 TIME_STEP: float = 1.0 / 240.0
 """Physics time step (s)."""
@@ -70,7 +70,7 @@ class TerrainGrid:
     shape: tuple[int, int]
     origin: tuple[float, float]
     resolution: float
-    height_range: tuple[float, float] = (-0.4, 0.3)
+    height_range: tuple[float, float] = HEIGHT_RANGE
 
     def __post_init__(self) -> None:
         nx, ny = self.shape

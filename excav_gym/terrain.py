@@ -84,10 +84,30 @@ class GridSpec:
         """``x_range``, ``y_range``, ``resolution`` as generator keyword arguments."""
         return {"x_range": self.x_range, "y_range": self.y_range, "resolution": self.resolution}
 
+    def template(self) -> Heightmap:
+        """A flat terrain (z = 0) on this grid."""
+        return flat(0.0, **self.kwargs())
+
+    def resample(self, hm: Heightmap) -> Heightmap:
+        """``hm`` on this grid (bilinear; returned unchanged when the grids agree)."""
+        t = self.template()
+        if (
+            hm.heights.shape == t.heights.shape
+            and hm.origin == t.origin
+            and math.isclose(hm.resolution, t.resolution)
+        ):
+            return hm
+        gx, gy = np.meshgrid(t.xs, t.ys, indexing="ij")
+        return t.with_heights(hm.height(gx, gy))
+
 
 WORKSPACE: GridSpec = GridSpec(x_range=(0.1, 1.1), y_range=(-0.4, 0.4), resolution=0.01)
 """The one terrain grid definition: the UR5 digging workspace (m). The generators' default
 grid, the environment's grid (``EnvConfig.grid_*``) and the PyBullet heightfield's."""
+
+HEIGHT_RANGE: tuple[float, float] = (-0.4, 0.3)
+"""World ``z`` range (m) the simulator's heightfield can show (``EnvConfig.height_range``
+and ``bullet_sim.TerrainGrid`` default to it)."""
 
 SLOPE_X_REF: float = 0.6
 """World ``x`` (m) at which ``slope:Z:DEG`` has height ``Z`` (DESIGN section 3)."""

@@ -217,7 +217,8 @@ def test_surface_along_a_line():
 def _task_and_state(**kw):
     from dataclasses import replace
 
-    from excav_gym.envs.task import DigTask, Grid, StepState
+    from excav_gym.envs.task import DigTask, StepState
+    from excav_gym.terrain import GridSpec as Grid
 
     cfg = EnvConfig()
     task = DigTask(cfg.task, cfg.robot, ARM, Grid(cfg.grid_x, cfg.grid_y, cfg.grid_resolution),

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 from excav_gym.config import RobotConfig, RuleConfig
 from excav_gym.soil import SoilRandomization
-from excav_gym.terrain import WORKSPACE
+from excav_gym.terrain import HEIGHT_RANGE, WORKSPACE
 from excav_gym.validate import fail, int_min, interval, is_finite, nonneg, one_of, pair, positive
 
 PHYSICS_HZ = 240.0
@@ -136,7 +136,7 @@ class EnvConfig:
     grid_x: tuple[float, float] = WORKSPACE.x_range
     grid_y: tuple[float, float] = WORKSPACE.y_range
     grid_resolution: float = WORKSPACE.resolution
-    height_range: tuple[float, float] = (-0.4, 0.3)
+    height_range: tuple[float, float] = HEIGHT_RANGE
     sync_tol: float = 0.005
     min_speed: float = 1e-3
     swept_slices: int = 5

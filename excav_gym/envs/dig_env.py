@@ -43,11 +43,12 @@ from excav_gym.envs.record import EpisodeRecord, RecordBuffer
 from excav_gym.envs.rewards import INFO_KEYS as REWARD_KEYS
 from excav_gym.envs.rewards import reward_terms, zero_terms
 from excav_gym.envs.surface import HeightQuery, Surface
-from excav_gym.envs.task import DigTask, Grid, StepState
+from excav_gym.envs.task import DigTask, StepState
 from excav_gym.kinematics import load_arm
 from excav_gym.plane import DigPlane
 from excav_gym.soil import SoilModel, SoilParams
 from excav_gym.swept_volume import fill_factor, swept_volume
+from excav_gym.terrain import GridSpec
 
 if TYPE_CHECKING:
     from excav_gym.config import RuleConfig
@@ -163,7 +164,7 @@ class UR5DigEnv(gym.Env):
         self.robot = cfg.robot
         self.arm = load_arm(cfg.robot)
         self.poser = Poser(self.arm)
-        self.grid = Grid(cfg.grid_x, cfg.grid_y, cfg.grid_resolution)
+        self.grid = GridSpec(cfg.grid_x, cfg.grid_y, cfg.grid_resolution)
         template = self.grid.template()
         self.task = DigTask(cfg.task, cfg.robot, self.arm, self.grid, terrain=terrain,
                             target=target, start_x=start_x, rules=cfg.rules)

@@ -19,7 +19,7 @@ from excav_gym.plane import DigPlane
 
 @dataclass
 class EpisodeRecord:
-    """One episode in the digging plane of its start (``swing``, ``lateral``).
+    """One episode in the digging plane of its start (``swing``, ``offset``).
 
     ``r`` [n] abscissae (m) of the profiles ``before`` and ``after`` (m); ``tips`` [m, 2]
     tip ``(r, z)``; ``headings`` [m, 2] unit headings; ``kbf``/``cost``/``held`` [m]
@@ -27,7 +27,7 @@ class EpisodeRecord:
     """
 
     swing: float
-    lateral: float
+    offset: float
     r: np.ndarray
     before: np.ndarray
     after: np.ndarray
@@ -65,21 +65,21 @@ class RecordBuffer:
     def snapshot(
         self,
         swing: float,
-        lateral: float,
+        offset: float,
         before: Callable[[np.ndarray, np.ndarray], np.ndarray],
         after: Callable[[np.ndarray, np.ndarray], np.ndarray],
         target: tuple[float, float],
         outcome: str,
         bucket_volume: float,
     ) -> EpisodeRecord:
-        """The record so far in the plane of ``swing``/``lateral`` (rad, m), the profiles
+        """The record so far in the plane of ``swing``/``offset`` (rad, m), the profiles
         sampled at ``r`` in ``[0.2, 1.05]`` m by ``before``/``after`` (world ``(x, y)`` ->
         heights, m)."""
         r = np.linspace(0.2, 1.05, 341)
-        x, y = DigPlane.xy_cs(math.cos(swing), math.sin(swing), r, lateral)
+        x, y = DigPlane.xy_cs(math.cos(swing), math.sin(swing), r, offset)
         return EpisodeRecord(
             swing=swing,
-            lateral=lateral,
+            offset=offset,
             r=r,
             before=before(x, y),
             after=after(x, y),

@@ -31,7 +31,7 @@ from excav_gym.planar_arm import PlanarArm
 from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 from excav_gym.soil import SoilParams
-from excav_gym.terrain import Heightmap, flat, parse_spec, slope, smooth_random
+from excav_gym.terrain import GridSpec, Heightmap, flat, parse_spec, slope, smooth_random
 
 TERMINATION_REASONS = (
     "",
@@ -44,33 +44,6 @@ TERMINATION_REASONS = (
 )
 """Every value of ``Outcome.reason`` and ``info["terminated_reason"]`` ("" while the
 episode runs); :meth:`DigTask.outcome` is their only source."""
-
-
-@dataclass(frozen=True)
-class Grid:
-    """The environment's terrain grid: world ``x_range``, ``y_range`` (m), ``resolution``."""
-
-    x_range: tuple[float, float]
-    y_range: tuple[float, float]
-    resolution: float
-
-    def kwargs(self) -> dict:
-        return {"x_range": self.x_range, "y_range": self.y_range, "resolution": self.resolution}
-
-    def template(self) -> Heightmap:
-        return flat(0.0, **self.kwargs())
-
-    def resample(self, hm: Heightmap) -> Heightmap:
-        """``hm`` on this grid (bilinear; unchanged when the grids agree)."""
-        t = self.template()
-        if (
-            hm.heights.shape == t.heights.shape
-            and hm.origin == t.origin
-            and math.isclose(hm.resolution, t.resolution)
-        ):
-            return hm
-        gx, gy = np.meshgrid(t.xs, t.ys, indexing="ij")
-        return t.with_heights(hm.height(gx, gy))
 
 
 @dataclass(frozen=True)
@@ -113,7 +86,7 @@ class DigTask:
         cfg: TaskConfig,
         robot: RobotConfig,
         arm: PlanarArm,
-        grid: Grid,
+        grid: GridSpec,
         terrain=None,
         target: tuple[float, float] | None = None,
         start_x: float | None = None,

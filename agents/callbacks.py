@@ -103,18 +103,29 @@ class LearningCurve(BaseCallback):
         return True
 
 
+def _q1(critic, obs, act):
+    """The first critic's Q(s, a) ``[B, 1]``: SAC/TD3's ``q1_forward``, CrossQ's first
+    network, TQC's first critic's mean quantile."""
+    if hasattr(critic, "q1_forward"):
+        return critic.q1_forward(obs, act)
+    out = critic(obs, act)
+    if isinstance(out, tuple):  # CrossQ: one tensor per network
+        return out[0]
+    return out[:, 0, :].mean(dim=1, keepdim=True)  # TQC: [B, n_critics, n_quantiles]
+
+
 def _q_scale(critic, obs, act) -> float:
     """TD3+BC's normaliser: ``mean |Q(s, a)|`` (floored at 1: a young critic's near-zero
     Q would blow the weight up)."""
     with torch.no_grad():
-        return float(critic.q1_forward(obs, act).abs().mean().clamp_min(1.0))
+        return float(_q1(critic, obs, act).abs().mean().clamp_min(1.0))
 
 
 def _action_gradient_scale(critic, obs, act) -> float:
     """``mean ||dQ/da||`` at ``(s, a)`` (floored at 1e-6): with it the Q term's pull on the
     actor's action is ~unit size whatever the critic's slope."""
     a = act.clone().requires_grad_(True)
-    (g,) = torch.autograd.grad(critic.q1_forward(obs, a).sum(), a)
+    (g,) = torch.autograd.grad(_q1(critic, obs, a).sum(), a)
     return float(g.norm(dim=1).mean().clamp_min(1e-6))
 
 
@@ -123,7 +134,7 @@ REG_NORMS = {"q": _q_scale, "dq_da": _action_gradient_scale}
 
 
 class ActorGuard(BaseCallback):
-    """Keep a warm-started SAC/TD3 actor near the expert while RL fine-tunes it.
+    """Keep a warm-started SAC/TD3/TQC/CrossQ actor near the expert while RL fine-tunes it.
 
     It wraps the actor optimizer's ``step`` (SB3 calls it right after back-propagating
     the actor loss ``-Q(s, pi(s))`` (+ SAC's entropy term)):
@@ -168,6 +179,7 @@ class ActorGuard(BaseCallback):
             import copy
 
             self.anchor_actor = copy.deepcopy(model.actor).requires_grad_(False)
+            self.anchor_actor.train(False)  # CrossQ's BatchRenorm: running statistics
         opt = model.actor.optimizer
         orig = type(opt).step.__get__(opt)
         guard = self

@@ -99,7 +99,7 @@ def _torch_backend(model):
         with torch.inference_mode():
             x = torch.as_tensor(np.asarray(obs, dtype=np.float32)).unsqueeze(0)
             a = net(x)[0].numpy()
-        if kind in ("sac", "td3"):  # squashed to [-1, 1]: unscale like SB3
+        if kind != "ppo":  # squashed to [-1, 1]: unscale like SB3
             return low + (a + 1.0) * 0.5 * (high - low)
         return np.clip(a, low, high)
 
@@ -114,6 +114,7 @@ def _deterministic_net(model):
     from agents.algos import algo_kind
 
     kind = algo_kind(model)
+    model.policy.set_training_mode(False)  # CrossQ's BatchRenorm: running statistics
     if kind == "sac":
         return lambda x: model.actor(x, deterministic=True)
     if kind == "td3":
@@ -339,11 +340,13 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
 
 
 def main(argv=None) -> int:
+    from agents.algos import ALGOS
+
     p = argparse.ArgumentParser(prog="python -m agents.evaluate", description=__doc__.split("\n")[0])
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--run", type=Path, help="a run folder of train.py")
     g.add_argument("--model", type=Path, help="an SB3 model file (.zip)")
-    p.add_argument("--algo", choices=("sac", "td3", "ppo"), help="algorithm of --model")
+    p.add_argument("--algo", choices=ALGOS, help="algorithm of --model")
     p.add_argument("--residual", action="store_true", help="--model acts in the residual wrapper")
     p.add_argument("--episodes", type=int, default=None, help="tasks per terrain kind")
     p.add_argument("--terrains", default=None, help="comma-separated kinds (flat,slope,random)")

@@ -1,6 +1,7 @@
 """Deployment-style inference: an SB3 policy's deterministic action in plain numpy.
 
-:class:`NumpyPolicy` copies the weights of a trained SAC, TD3 or PPO ``MlpPolicy`` into
+:class:`NumpyPolicy` copies the weights of a trained SAC, TD3, PPO, TQC or CrossQ
+``MlpPolicy`` (CrossQ's BatchRenorm folded into the next ``Linear``) into
 numpy arrays and evaluates the same network (``Linear`` layers with ``ReLU``/``Tanh``/
 ``ELU``/``LeakyReLU``/``Identity`` between them) for one observation. Its action equals
 ``model.predict(obs, deterministic=True)`` to float32 rounding (tested), without the
@@ -43,17 +44,54 @@ class Layer:
     activation: Callable[[np.ndarray], np.ndarray] | None = None
 
 
-def _layers(modules, dtype) -> list[Layer]:
-    """``Linear`` (+ following activation) layers of a flat module sequence."""
-    out: list[Layer] = []
+def _flat(modules):
+    """The modules of nested ``Sequential`` s, in order."""
     for m in modules:
         if isinstance(m, nn.Sequential):
-            out += _layers(list(m), dtype)
+            yield from _flat(list(m))
+        else:
+            yield m
+
+
+def _renorm(m) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(s, c)`` of an evaluation-mode BatchRenorm (sb3-contrib, CrossQ's layers),
+    ``x -> x * s + c``; ``None`` for any other module."""
+    if not (hasattr(m, "ra_mean") and hasattr(m, "ra_var") and hasattr(m, "scale")):
+        return None
+    mean = m.ra_mean.detach().cpu().double().numpy()
+    var = m.ra_var.detach().cpu().double().numpy()
+    s = 1.0 / np.sqrt(var + float(m.eps))
+    c = -mean * s
+    if m.affine:
+        scale = m.scale.detach().cpu().double().numpy()
+        bias = m.bias.detach().cpu().double().numpy()
+        s, c = s * scale, c * scale + bias
+    return s, c
+
+
+def _layers(modules, dtype) -> list[Layer]:
+    """``Linear`` (+ following activation) layers of a flat module sequence; a BatchRenorm
+    (running statistics, as in evaluation) is folded into the ``Linear`` after it."""
+    out: list[Layer] = []
+    pending: tuple[np.ndarray, np.ndarray] | None = None
+    for m in _flat(modules):
+        norm = _renorm(m)
+        if norm is not None:
+            if pending is not None:
+                raise ValueError("NumpyPolicy cannot evaluate two BatchRenorm layers in a row")
+            pending = norm
         elif isinstance(m, nn.Linear):
-            w = m.weight.detach().cpu().numpy().astype(dtype).T.copy()
-            b = (m.bias.detach().cpu().numpy().astype(dtype) if m.bias is not None
-                 else np.zeros(w.shape[1], dtype))
-            out.append(Layer(w, b))
+            w = m.weight.detach().cpu().double().numpy().T  # [in, out]
+            b = (m.bias.detach().cpu().double().numpy() if m.bias is not None
+                 else np.zeros(w.shape[1]))
+            if pending is not None:  # (x * s + c) @ W + b
+                s, c = pending
+                w, b = s[:, None] * w, c @ w + b
+                pending = None
+            out.append(Layer(w.astype(dtype).copy(), b.astype(dtype)))
+        elif pending is not None:
+            raise ValueError(f"NumpyPolicy: a BatchRenorm layer must precede a Linear layer, "
+                             f"not {type(m).__name__}")
         elif isinstance(m, nn.LeakyReLU):
             s = float(m.negative_slope)
             _append_activation(out, lambda x, s=s: np.where(x > 0.0, x, s * x), m)
@@ -62,8 +100,10 @@ def _layers(modules, dtype) -> list[Layer]:
         else:
             raise ValueError(
                 f"NumpyPolicy cannot evaluate a {type(m).__name__} module; allowed: Linear, "
-                "ReLU, Tanh, ELU, LeakyReLU, Identity"
+                "ReLU, Tanh, ELU, LeakyReLU, Identity, BatchRenorm"
             )
+    if pending is not None:
+        raise ValueError("NumpyPolicy: a BatchRenorm layer at the end of the network")
     return out
 
 
@@ -105,7 +145,8 @@ class NumpyPolicy:
 
     @classmethod
     def from_model(cls, model, dtype=np.float32) -> NumpyPolicy:
-        """Snapshot ``model`` (SB3 SAC, TD3 or PPO with an ``MlpPolicy``)."""
+        """Snapshot ``model`` (SB3 SAC, TD3 or PPO, sb3-contrib TQC or CrossQ, with an
+        ``MlpPolicy``)."""
         from agents.algos import algo_kind
 
         kind = algo_kind(model)

@@ -324,6 +324,7 @@ def _dagger(model, cfg: TrainConfig, demos, run_dir: Path) -> list[dict]:
 def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
     from stable_baselines3.common.callbacks import CallbackList
 
+    from agents.algos import OFF_POLICY
     from agents.callbacks import ActorGuard, Checkpointer, EnvMetrics, LearningCurve, ProgressBar
 
     cfg, run_dir = plan.cfg, plan.run_dir
@@ -340,7 +341,7 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
     cbs = [ProgressBar(cfg.timesteps, model.num_timesteps),
            Checkpointer(run_dir, cfg.checkpoint_every), curve, EnvMetrics()]
     b = cfg.bc
-    if cfg.algo in ("sac", "td3") and cfg.warmstart != "none":
+    if cfg.algo in OFF_POLICY and cfg.warmstart != "none":
         alpha = b.reg_alpha if demos is not None else 0.0
         if alpha > 0 or b.freeze_steps > 0 or b.actor_lr_scale != 1.0 or b.anchor > 0:
             cbs.append(ActorGuard(demos, alpha, b.freeze_steps, b.actor_lr_scale,

@@ -24,9 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from agents.algos import ALGOS, OFF_POLICY
 from agents.demos import DemoSet
-
-OFF_POLICY = ("sac", "td3")
 
 
 @dataclass(frozen=True)
@@ -138,15 +137,15 @@ def _bc_demos(model, demos, cfg) -> dict:
 WARM_STARTS: dict[str, WarmStart] = {
     w.name: w
     for w in (
-        WarmStart("none", "train from scratch", False, ("sac", "td3", "ppo"), False, _none),
+        WarmStart("none", "train from scratch", False, ALGOS, False, _none),
         WarmStart("bc", "behaviour-clone the actor on expert demonstrations", True,
-                  ("sac", "td3", "ppo"), False, _bc),
+                  ALGOS, False, _bc),
         WarmStart("demos", "pre-load expert demonstrations into the replay buffer", True,
                   OFF_POLICY, False, _demos),
         WarmStart("bc+demos", "behaviour cloning and a demo-filled replay buffer", True,
                   OFF_POLICY, False, _bc_demos),
         WarmStart("residual", "learn a bounded correction to the planner expert's action",
-                  False, ("sac", "td3", "ppo"), True, _residual),
+                  False, ALGOS, True, _residual),
     )
 }
 

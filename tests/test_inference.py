@@ -88,11 +88,18 @@ def test_numpy_policy_rejects_unknown_layers():
 def test_algo_registry_is_the_one_detector():
     from stable_baselines3 import SAC
 
-    from agents.algos import ALGOS, algo_class, algo_kind, registry
+    from agents.algos import ALGOS, FAMILY, algo_class, algo_kind, algo_name, registry
 
-    assert sorted(registry().values()) == sorted(ALGOS)
-    for name in ALGOS:
-        assert algo_kind(object.__new__(algo_class(name))) == name
+    import importlib.util
+
+    from agents.algos import CONTRIB
+
+    have = [a for a in ALGOS if a not in CONTRIB or importlib.util.find_spec("sb3_contrib")]
+    assert sorted(registry().values()) == sorted(have)  # sb3-contrib's when installed
+    for name in have:
+        m = object.__new__(algo_class(name))
+        assert algo_name(m) == name and algo_kind(m) == FAMILY[name]
+    assert {FAMILY[n] for n in ("tqc", "crossq")} == {"sac"}  # SAC's actor
     sub = type("MyTunedSAC", (SAC,), {})  # subclasses keep their kind, whatever the name
     assert algo_kind(object.__new__(sub)) == "sac"
     saccade = type("Saccade", (), {})  # a name starting "sac" is not an algorithm

@@ -7,7 +7,7 @@ once on a fixed grid with a fixed height range. It answers named questions
 takes named commands (:meth:`reset_joints`, :meth:`set_joint_velocities`,
 :meth:`apply_bucket_force`, :meth:`set_bucket_payload`, :meth:`set_terrain`,
 :meth:`step`, :meth:`render_rgb`). Frames: the world frame is the UR5 base frame
-(DESIGN section 1), metres, radians, seconds, kilograms, newtons.
+(docs/design.md section 1), metres, radians, seconds, kilograms, newtons.
 
 Physics: fixed 240 Hz time step, deterministic pair ordering, the four active joints in
 ``VELOCITY_CONTROL`` with the URDF's effort limits, ``wrist_2``/``wrist_3`` held at the

@@ -3,7 +3,7 @@
 :class:`Kinematics` loads the generated URDF, answers named geometric questions (tip,
 heel, heading, digging-plane coordinates, Jacobians) for batches of configurations, and
 extracts the closed-form :class:`~excav_gym.planar_arm.PlanarArm` that the planner and the
-environment use in their hot loops. Frames and conventions: DESIGN section 1 (world =
+environment use in their hot loops. Frames and conventions: docs/design.md section 1 (world =
 UR5 base frame, metres, radians).
 """
 

@@ -1,7 +1,7 @@
 """The paper's eight excavation rules as pure, vectorised margin functions (numpy).
 
 Every rule maps sampled bucket motion in the digging plane to margins ``g`` where
-``g <= 0`` means satisfied (DESIGN section 1), and can return exact Jacobians of the
+``g <= 0`` means satisfied (docs/design.md section 1), and can return exact Jacobians of the
 margins with respect to the sampled tip positions ``p``, translations ``t`` and
 headings ``h`` (each ``[k, m, 2]``). The environment's costs and the planner's
 constraints both call exactly these functions, through :data:`RULES`.

@@ -10,7 +10,7 @@ Terrain specs (command lines, configs)::
 
     flat:Z        flat at height Z (m)
     slope:Z:DEG   height Z at x = 0.6 m, rising away from the robot (with x) by DEG degrees
-    random:SEED   smooth random terrain, seeded (excav-gym's extension to DESIGN section 3)
+    random:SEED   smooth random terrain, seeded (excav-gym's extension to docs/design.md section 3)
     PATH.npz      a file with keys ``heights``, ``origin``, ``resolution``
 """
 
@@ -110,10 +110,10 @@ HEIGHT_RANGE: tuple[float, float] = (-0.4, 0.3)
 and ``bullet_sim.TerrainGrid`` default to it)."""
 
 SLOPE_X_REF: float = 0.6
-"""World ``x`` (m) at which ``slope:Z:DEG`` has height ``Z`` (DESIGN section 3)."""
+"""World ``x`` (m) at which ``slope:Z:DEG`` has height ``Z`` (docs/design.md section 3)."""
 
 NPZ_KEYS: tuple[str, ...] = ("heights", "origin", "resolution")
-"""Keys a terrain ``.npz`` file must hold (DESIGN section 3)."""
+"""Keys a terrain ``.npz`` file must hold (docs/design.md section 3)."""
 
 _MAX_NODES = 50_000_000  # refuse grids that would not fit in memory comfortably
 

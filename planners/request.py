@@ -89,5 +89,5 @@ class PlanRequest:
 
     @classmethod
     def from_spec(cls, terrain: str, **kw) -> PlanRequest:
-        """Build a request from a terrain spec string (DESIGN section 3)."""
+        """Build a request from a terrain spec string (docs/design.md section 4)."""
         return cls(terrain=parse_spec(terrain), terrain_spec=terrain, **kw)

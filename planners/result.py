@@ -1,4 +1,4 @@
-"""Plan results: status, knots, dense samples and metrics; the DESIGN section 3 JSON."""
+"""Plan results: status, knots, dense samples and metrics; the docs/design.md section 4 JSON."""
 
 from __future__ import annotations
 
@@ -81,7 +81,7 @@ class PlanResult:
         }
 
     def write_json(self, path: str | os.PathLike[str]) -> Path:
-        """Write the DESIGN section 3 JSON atomically."""
+        """Write the docs/design.md section 4 JSON atomically."""
         return write_json_atomic(self.to_dict(), path)
 
 

@@ -1,6 +1,6 @@
 """The planner command line, run as a user would: ``python -m planners plan ...``.
 
-DESIGN section 3: exit 0 with a plan that satisfies every constraint, 3 when none was found
+docs/design.md section 4: exit 0 with a plan that satisfies every constraint, 3 when none was found
 (the JSON still written, with the reason), 2 for a bad request (one line on stderr, no
 traceback).
 """

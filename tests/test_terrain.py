@@ -413,7 +413,7 @@ def test_npz_round_trip(tmp_path) -> None:
     assert back == hm
     assert back.origin == (1.0, 2.0) and back.resolution == 0.5
     assert sorted(os.listdir(path.parent)) == ["h.npz"]  # no temporary files left
-    with np.load(path) as data:  # the DESIGN section 3 layout
+    with np.load(path) as data:  # the docs/design.md section 3 layout
         assert data["heights"].shape == (3, 3)
         assert data["origin"].tolist() == [1.0, 2.0]
         assert float(data["resolution"]) == 0.5

@@ -5,7 +5,7 @@
 pan frame, rotated by the swing) for a single joint vector with ``math`` instead of
 batched numpy: a few microseconds instead of a few hundred. The plane -> world transforms
 are :class:`~excav_gym.plane.DigPlane`'s plain-float forms. The tests check it against
-``PlanarArm`` to rounding. World frame (DESIGN section 1), metres, radians.
+``PlanarArm`` to rounding. World frame (docs/design.md section 1), metres, radians.
 """
 
 from __future__ import annotations

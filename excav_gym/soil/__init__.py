@@ -12,7 +12,7 @@ cutting edge, pointing to the robot's left as :attr:`excav_gym.plane.DigPlane.no
 and the tip velocity. In the digging plane ``(r, z)`` (``e_r = normal x z``,
 :meth:`excav_gym.plane.DigPlane.radial_of`) the heading is
 ``h = (tip - heel)/|tip - heel|`` and the plate's interior normal ``n_int = (h_z, -h_r)``
-(DESIGN section 1). The bucket's
+(docs/design.md section 1). The bucket's
 cross-section is the rectangle with corners heel, tip, ``tip + H n_int`` and
 ``heel + H n_int`` (``H`` = back-plate height): bottom plate heel-tip, back plate at the
 heel, open top and front.

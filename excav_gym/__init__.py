@@ -1,6 +1,7 @@
 """excav-gym: learning and planning autonomous excavation with a UR5 + bucket.
 
-Importing the package registers the Gymnasium environment ids (``ExcavGym/UR5Dig-v0``).
+Importing the package registers the Gymnasium environment ids (``ExcavGym/UR5Dig-v0``,
+``ExcavGym/UR5Trench-v0``).
 The domain core (terrain, plane, swept volume, rules, kinematics) is importable without
 PyBullet.
 """
@@ -28,6 +29,9 @@ def _register_envs() -> None:
                 max_episode_steps=150,
                 kwargs=kwargs,
             )
+    if "ExcavGym/UR5Trench-v0" not in registry:  # one step = one dig cycle (issue 14)
+        register(id="ExcavGym/UR5Trench-v0",
+                 entry_point="excav_gym.envs.trench_env:UR5TrenchEnv")
 
 
 _register_envs()

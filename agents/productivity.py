@@ -1,0 +1,195 @@
+"""The productivity test (the paper's Section V-D) on ``ExcavGym/UR5Trench-v0``.
+
+    python -m agents.productivity --policy heuristic --terrain flat:-0.1 --episodes 1 \\
+        --out docs/results/paper/productivity
+
+``--policy heuristic`` is :class:`agents.trench_policy.PaperProcedure` (``K_bf = 3``,
+time-optimal digs, entry at the far end of the highest remaining stretch); ``--policy
+RUN_DIR`` loads ``RUN_DIR/model.zip`` with the algorithm named in ``RUN_DIR/run.json``
+(``{"algo": "ppo"}``, as :mod:`agents.trench_train` writes). Episode ``i`` is reset with
+seed ``S + i``. Writes ``DIR/results.json`` (``episodes``: seed, cycles, total_time,
+removed_volume, cost, success, and the per-cycle records; ``summary``: success_rate,
+mean_cycles, mean_total_time, mean_cost), ``DIR/results.md`` and, with ``--figure``, the
+profile after each dig of the first episode (``DIR/profiles.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+PAPER_CYCLES = 5
+"""Digs the paper needs in its productivity test (Fig. "Five continuous excavations")."""
+
+
+def load_policy(spec: str, env):
+    """``"heuristic"`` or a run folder -> an object with ``predict(obs)``."""
+    if spec == "heuristic":
+        from agents.trench_policy import PaperProcedure
+
+        return PaperProcedure(env)
+    run = Path(spec)
+    meta = run / "run.json"
+    model = run / "model.zip"
+    if not (meta.is_file() and model.is_file()):
+        raise ValueError(f"--policy {spec!r} is invalid: 'heuristic' or a run folder with "
+                         "run.json and model.zip")
+    from agents.algos import load_model
+
+    return load_model(json.loads(meta.read_text())["algo"], model)
+
+
+def run_episode(env, policy, seed: int, keep_profiles: bool = False) -> dict:
+    """One seeded episode of ``policy``; returns its record (and the profiles)."""
+    u = env.unwrapped
+    obs, info = env.reset(seed=int(seed))
+    xs = np.linspace(0.3, 0.9, 121)
+    profiles = [u.profile_line(xs).tolist()] if keep_profiles else []
+    cycles, total_cost, removed, rec = 0, 0.0, 0.0, []
+    while True:
+        a, _ = policy.predict(obs, deterministic=True)
+        obs, _, term, trunc, info = env.step(a)
+        cycles += 1
+        total_cost += info["cost"]
+        removed += info["removed_volume"]
+        rec.append({k: info[k] for k in (
+            "entry_x", "kbf_request", "kbf", "feasible", "dig_reason", "cycle_time", "dig_time",
+            "move_time", "removed_volume", "collected_volume", "spilled_volume",
+            "dumped_volume", "cost", "region_above_volume", "volume_error", "plan_time_s")})
+        if keep_profiles:
+            profiles.append(u.profile_line(xs).tolist())
+        if term or trunc:
+            break
+    out = {"seed": int(seed), "cycles": cycles, "total_time": float(info["total_time"]),
+           "removed_volume": float(removed), "cost": float(total_cost),
+           "success": bool(info["is_success"]), "terrain_kind": info["terrain_kind"],
+           "volume_error": float(info["volume_error"]),
+           "spoil_volume": float(info["spoil_volume"]), "per_cycle": rec}
+    if keep_profiles:
+        out["profiles"] = {"x": xs.tolist(), "z": profiles}
+    return out
+
+
+def summarise(episodes: list[dict]) -> dict:
+    def mean(k):
+        return float(np.mean([e[k] for e in episodes])) if episodes else 0.0
+
+    return {"episodes": len(episodes),
+            "success_rate": float(np.mean([e["success"] for e in episodes])) if episodes else 0.0,
+            "mean_cycles": mean("cycles"), "mean_total_time": mean("total_time"),
+            "mean_cost": mean("cost"), "mean_removed_volume": mean("removed_volume"),
+            "mean_cost_per_cycle": float(np.mean([e["cost"] / max(e["cycles"], 1)
+                                                  for e in episodes])) if episodes else 0.0}
+
+
+def markdown(args, episodes: list[dict], summary: dict) -> str:
+    lines = [f"# Productivity test: policy `{args.policy}`, terrain `{args.terrain}`", "",
+             f"Paper (Section V-D): {PAPER_CYCLES} digs, K_bf = 3, joint speed <= 0.3 rad/s.", "",
+             "| seed | kind | cycles | total time (s) | removed (m^3) | cost | success |",
+             "|---:|---|---:|---:|---:|---:|---|"]
+    for e in episodes:
+        lines.append(f"| {e['seed']} | {e['terrain_kind']} | {e['cycles']} | "
+                     f"{e['total_time']:.1f} | {e['removed_volume']:.2e} | {e['cost']:.3f} | "
+                     f"{'yes' if e['success'] else 'no'} |")
+    s = summary
+    lines += ["", f"Success rate {s['success_rate']:.2f}; mean cycles {s['mean_cycles']:.2f} "
+              f"(paper {PAPER_CYCLES}); mean total time {s['mean_total_time']:.1f} s; mean cost "
+              f"{s['mean_cost']:.3f} ({s['mean_cost_per_cycle']:.4f} per cycle).", ""]
+    if episodes:
+        lines += ["Cycles of the first episode:", "",
+                  "| # | entry x (m) | K_bf req. | K_bf swept | dig | cycle time (s) | dig (s) | "
+                  "removed (m^3) | collected (m^3) | above target left (m^3) |",
+                  "|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|"]
+        for i, c in enumerate(episodes[0]["per_cycle"], 1):
+            lines.append(f"| {i} | {c['entry_x']:.3f} | {c['kbf_request']:.2f} | {c['kbf']:.2f} | "
+                         f"{c['dig_reason']} | {c['cycle_time']:.1f} | {c['dig_time']:.1f} | "
+                         f"{c['removed_volume']:.2e} | {c['collected_volume']:.2e} | "
+                         f"{c['region_above_volume']:.2e} |")
+    return "\n".join(lines) + "\n"
+
+
+def plot_profiles(ep: dict, env, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cfg = env.unwrapped.cfg
+    xs, zs = np.asarray(ep["profiles"]["x"]), np.asarray(ep["profiles"]["z"])
+    n = len(zs) - 1
+    fig, axes = plt.subplots(1, max(n, 1), figsize=(3.2 * max(n, 1), 2.8), sharey=True,
+                             squeeze=False)
+    for i, ax in enumerate(axes[0]):
+        ax.plot(xs, zs[i], color="0.6", ls="--", lw=1, label="before")
+        ax.plot(xs, zs[i + 1], color="saddlebrown", lw=1.5, label="after")
+        for xr in cfg.region:
+            ax.axvline(xr, color="tab:blue", ls="--", lw=1)
+        ax.axhline(cfg.target_height, color="tab:orange", ls="--", lw=1)
+        c = ep["per_cycle"][i]
+        ax.set_title(f"dig {i + 1}: entry {c['entry_x']:.2f} m", fontsize=9)
+        ax.set_xlabel("x (m)")
+    axes[0][0].set_ylabel("z (m), swing-0 plane")
+    axes[0][0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="python -m agents.productivity", description=__doc__.split("\n")[0])
+    p.add_argument("--policy", default="heuristic", help="'heuristic' or a run folder")
+    p.add_argument("--terrain", default="flat:-0.1",
+                   help="spec, .npz, a kind (flat|slope|bumps|step|mound), 'train' or 'heldout'")
+    p.add_argument("--episodes", type=int, default=1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.add_argument("--objective", default="time", choices=("time", "length"),
+                   help="planner objective of every dig (the paper: time)")
+    p.add_argument("--max-cycles", type=int, default=None)
+    p.add_argument("--figure", action="store_true", help="plot the first episode's profiles")
+    args = p.parse_args(argv)
+    if args.episodes < 1:
+        p.error(f"--episodes {args.episodes} is invalid: it must be >= 1")
+    import gymnasium as gym
+
+    import excav_gym  # noqa: F401
+
+    try:
+        env = gym.make("ExcavGym/UR5Trench-v0", terrain=args.terrain, max_cycles=args.max_cycles,
+                       config={"objective": args.objective})
+        policy = load_policy(args.policy, env)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    episodes = []
+    t0 = time.perf_counter()
+    for i in range(args.episodes):
+        ep = run_episode(env, policy, args.seed + i, keep_profiles=args.figure and i == 0)
+        episodes.append(ep)
+        print(f"[{i + 1}/{args.episodes}] seed {ep['seed']}: {ep['cycles']} cycles, "
+              f"{ep['total_time']:.1f} s, success {ep['success']} "
+              f"({time.perf_counter() - t0:.0f} s wall)", flush=True)
+    summary = summarise(episodes)
+    from excav_gym.fileio import atomic_write
+
+    doc = {"policy": args.policy, "terrain": args.terrain, "objective": args.objective,
+           "episodes": episodes, "summary": summary,
+           "wall_s": time.perf_counter() - t0}
+    atomic_write(out / "results.json", json.dumps(doc, indent=1))
+    atomic_write(out / "results.md", markdown(args, episodes, summary))
+    if args.figure:
+        plot_profiles(episodes[0], env, out / "profiles.png")
+    env.close()
+    print(f"wrote {out / 'results.json'}, {out / 'results.md'}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

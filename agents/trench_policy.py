@@ -1,0 +1,74 @@
+"""Schedulers for ``ExcavGym/UR5Trench-v0``: the paper's procedure as a baseline policy.
+
+:class:`PaperProcedure` (Section V-D): every dig asks for ``K_bf = 3`` ("conservatively")
+and a time-optimal plan (the env's planner objective, ``"time"`` by default). The paper's
+text does not say where each dig enters, so the entry rule implemented here is:
+
+    the profile samples above ``target + tolerance`` form contiguous stretches along
+    ``x``; take the stretch holding the highest sample; enter at that stretch's far end
+    (largest ``x``: the dig pulls towards the robot, so that is where it starts), plus
+    ``lead`` m (0.03: the bucket reaches full depth a few cm after entering), clipped
+    into the env's entry range.
+
+When a request ran no dig (infeasible: the profile did not change and nothing was
+collected), the next request shifts the entry by the next of ``retry_offsets`` (the
+paper would re-plan; it does not say how), still with ``K_bf = 3``.
+
+It acts on the observation only (the profile), so a learned scheduler sees the same.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from excav_gym.envs.trench_env import PROFILE_SCALE
+
+
+class PaperProcedure:
+    """SB3-style ``predict`` for one :class:`~excav_gym.envs.trench_env.UR5TrenchEnv`."""
+
+    def __init__(self, env, kbf: float = 3.0, lead: float = 0.03,
+                 retry_offsets: tuple[float, ...] = (0.03, -0.03, 0.06, -0.06, 0.09)) -> None:
+        self.env = env.unwrapped
+        self.kbf, self.lead = float(kbf), float(lead)
+        self.retry_offsets = tuple(retry_offsets)
+        self._last: np.ndarray | None = None
+        self._retry = 0
+
+    def entry(self, obs: np.ndarray) -> float:
+        """The entry ``x`` (m) of the rule above for observation ``obs``."""
+        cfg = self.env.cfg
+        xs = self.env.region.sample_x
+        prof = np.asarray(obs, dtype=float)[: len(xs)] * PROFILE_SCALE
+        above = prof > cfg.tolerance
+        if not above.any():
+            return float(xs[-1])
+        k = int(np.argmax(np.where(above, prof, -np.inf)))
+        end = k
+        while end + 1 < len(xs) and above[end + 1]:
+            end += 1
+        half = 0.5 * (xs[1] - xs[0])
+        return float(np.clip(xs[end] + half + self.lead, *cfg.entry_range))
+
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        obs = np.asarray(obs, dtype=np.float32)
+        n = len(self.env.region.sample_x)
+        if obs[n + 1] == 0.0:  # no cycle done yet: a new episode
+            self._last, self._retry = None, 0
+        failed = (self._last is not None and obs[-1] == 0.0
+                  and np.array_equal(obs[:n], self._last[:n]))
+        self._retry = self._retry + 1 if failed else 0
+        self._last = obs.copy()
+        off = 0.0
+        if self._retry:
+            off = self.retry_offsets[(self._retry - 1) % len(self.retry_offsets)]
+        return self.env.action_for(self.entry(obs) + off, self.kbf)
+
+    def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
+        obs = np.asarray(obs)
+        if obs.ndim == 2:
+            return np.stack([self.act(o) for o in obs]), state
+        return self.act(obs), state
+
+
+__all__ = ["PaperProcedure"]

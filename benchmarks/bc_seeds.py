@@ -81,7 +81,24 @@ def markdown(result: dict) -> str:
             str(r["seed"]), f"{100 * r['success_rate']:.1f}%", f"{r['mean_cost']:.3f}",
             f"{r['median_cost']:.3f}", f"{r['max_cost']:.3f}", f"{r['cost_rule4']:.3f}",
             f"{r['cost_rule7']:.3f}", *pk, f"{r['fit_s']:.0f}"]) + " |")
+    agg = aggregate(result["rows"])
+    if agg:
+        from agents.stats import fmt
+
+        out += ["", f"Over {agg['success_rate']['n']} seeds, IQM [95% stratified-bootstrap CI]: "
+                f"success {fmt(agg['success_rate'], percent=True)}, cost/episode "
+                f"{fmt(agg['mean_cost'])}."]
     return "\n".join(out) + "\n"
+
+
+def aggregate(rows: list[dict]) -> dict | None:
+    """IQM and 95 % CI over the seeds (:func:`agents.stats.summary`) of success and cost,
+    for at least ``agents.stats.MIN_SEEDS`` seeds; ``None`` for fewer."""
+    from agents.stats import MIN_SEEDS, summary
+
+    if len(rows) < MIN_SEEDS:
+        return None
+    return {k: summary([r[k] for r in rows]) for k in ("success_rate", "mean_cost")}
 
 
 def main(argv=None) -> int:
@@ -124,6 +141,7 @@ def main(argv=None) -> int:
         result["rows"].append(row)
         print(f"seed {seed}: success {100 * row['success_rate']:.1f} %, cost {row['mean_cost']:.3f}"
               f" (rule 4 {row['cost_rule4']:.3f}, rule 7 {row['cost_rule7']:.3f})", flush=True)
+        result["aggregate"] = aggregate(result["rows"])
         write_json_atomic(a.out, result)
         write_text_atomic(a.out.with_suffix(".md"), markdown(result))
     print(markdown(result))

@@ -49,6 +49,8 @@ def steps_to(points: list[dict], threshold: float = THRESHOLD) -> int | None:
 def summarise(runs: list[dict], timesteps: int) -> list[dict]:
     import numpy as np
 
+    from agents.stats import summary
+
     modes = sorted({r["mode"] for r in runs}, key=lambda m: (m != "none", m))
     scratch = [r["steps_to_80"] for r in runs if r["mode"] == "none"]
     scratch_steps = None
@@ -77,14 +79,18 @@ def summarise(runs: list[dict], timesteps: int) -> list[dict]:
             "best_success": float(np.mean([max(p["success_rate"] for p in r["curve"]) for r in rs])),
             "speedup_vs_scratch": ratio, "speedup_kind": bound,
             "wall_s": float(np.mean([r["wall_s"] for r in rs])),
+            # IQM and its 95 % stratified-bootstrap CI over the seeds (CI from 3 seeds)
+            "final_success_stats": summary([r["curve"][-1]["success_rate"] for r in rs]),
         })
     return rows
 
 
 def markdown(rows: list[dict]) -> str:
+    from agents.stats import fmt
+
     head = ("| mode | seeds | env steps to 80% (incl. demos) | median | reached | best success "
-            "| final success | speed-up vs scratch | wall s |")
-    out = [head, "|---|---|---|---|---|---|---|---|---|"]
+            "| final success | final success IQM [95% CI] | speed-up vs scratch | wall s |")
+    out = [head, "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["speedup_kind"] == "from step 0":
             sp = "above 80% at step 0"
@@ -96,7 +102,8 @@ def markdown(rows: list[dict]) -> str:
                 if r["speedup_kind"] == "lower bound" else "")
         med = "" if r["median_steps_to_80"] is None else f"{r['median_steps_to_80']:.0f}"
         out.append(f"| {r['mode']} | {r['seeds']} | {r['steps_to_80']} | {med} | {r['reached']} "
-                   f"| {r['best_success']:.0%} | {r['final_success']:.0%} | {sp} | {r['wall_s']:.0f} |")
+                   f"| {r['best_success']:.0%} | {r['final_success']:.0%} "
+                   f"| {fmt(r['final_success_stats'], percent=True)} | {sp} | {r['wall_s']:.0f} |")
     return "\n".join(out)
 
 

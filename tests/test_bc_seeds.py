@@ -52,6 +52,15 @@ def test_bc_seeds_rows_record_what_was_run_and_repeat_per_seed(tmp_path):
     same = [{k: v for k, v in r.items() if k != "fit_s"} for r in (rows[0], rows[2])]
     assert same[0] == same[1]
     assert rows[0]["action_mse"] != rows[1]["action_mse"]
+    # three seeds: IQM and the bootstrap CI over them (agents.stats), in the JSON and table
+    from agents.stats import iqm
+
+    agg = res["aggregate"]
+    assert agg["success_rate"]["n"] == 3
+    assert agg["mean_cost"]["iqm"] == pytest.approx(iqm([r["mean_cost"] for r in rows]))
+    assert agg["mean_cost"]["ci_lo"] <= agg["mean_cost"]["iqm"] <= agg["mean_cost"]["ci_hi"]
+    assert bs.aggregate(rows[:2]) is None
+    assert "Over 3 seeds, IQM [95% stratified-bootstrap CI]" in out.with_suffix(".md").read_text()
     table = out.with_suffix(".md").read_text().splitlines()
     assert [ln.split("|")[1].strip() for ln in table if ln.startswith("| ")][1:] == ["0", "1", "0"]
 

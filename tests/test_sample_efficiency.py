@@ -75,3 +75,14 @@ def test_run_entry_reads_a_run_folder(tmp_path):
     (d / "status.json").unlink()
     with pytest.raises(ValueError, match="is not a finished run folder"):
         se.run_entry(d)
+
+
+def test_final_success_iqm_and_ci_from_three_seeds():
+    runs = [_run("bc", _curve((0, 0.5), (5000, v)), seed=i) for i, v in enumerate((0.6, 0.8, 1.0))]
+    (row,) = se.summarise(runs, 5000)
+    st = row["final_success_stats"]
+    assert st["n"] == 3 and st["iqm"] == pytest.approx(0.8)
+    assert 0.6 <= st["ci_lo"] <= 0.8 <= st["ci_hi"] <= 1.0
+    assert "80% [" in se.markdown([row])
+    (one,) = se.summarise(runs[:1], 5000)
+    assert one["final_success_stats"]["ci_lo"] is None and "(n=1)" in se.markdown([one])

@@ -267,7 +267,12 @@ def save(demos: DemoSet, path: str | os.PathLike) -> Path:
 
 
 def load(path: str | os.PathLike) -> DemoSet:
-    """Read and validate a demonstration file; ``ValueError`` naming it otherwise."""
+    """Read and validate a demonstration file; ``ValueError`` naming it otherwise.
+    ``minari:ID``: the Minari dataset ``ID`` (:func:`agents.minari_io.from_minari`)."""
+    if str(path).startswith("minari:"):
+        from agents.minari_io import from_minari
+
+        return from_minari(str(path)[len("minari:"):])
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"demonstration file {path} does not exist")

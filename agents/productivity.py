@@ -182,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
     doc = {"policy": args.policy, "terrain": args.terrain, "objective": args.objective,
            "episodes": episodes, "summary": summary,
            "wall_s": time.perf_counter() - t0}
-    atomic_write(out / "results.json", json.dumps(doc, indent=1))
-    atomic_write(out / "results.md", markdown(args, episodes, summary))
+    text_json, text_md = json.dumps(doc, indent=1), markdown(args, episodes, summary)
+    atomic_write(out / "results.json", lambda f: f.write(text_json.encode()))
+    atomic_write(out / "results.md", lambda f: f.write(text_md.encode()))
     if args.figure:
         plot_profiles(episodes[0], env, out / "profiles.png")
     env.close()

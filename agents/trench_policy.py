@@ -11,8 +11,11 @@ text does not say where each dig enters, so the entry rule implemented here is:
     into the env's entry range.
 
 When a request ran no dig (infeasible: the profile did not change and nothing was
-collected), the next request shifts the entry by the next of ``retry_offsets`` (the
-paper would re-plan; it does not say how), still with ``K_bf = 3``.
+collected) the paper does not say what to do; here the next requests first lower
+``K_bf`` along ``fallback_kbf`` (3 -> 2 -> 1: a nearly finished region has too little
+soil above a reachable path for a 3-bucket swept volume) at the same entry, then shift
+the entry by ``retry_offsets`` with ``K_bf = 3`` again. Every feasible request is
+``K_bf = 3`` unless a fallback was needed; results report the requested ``K_bf``.
 
 It acts on the observation only (the profile), so a learned scheduler sees the same.
 """
@@ -28,10 +31,12 @@ class PaperProcedure:
     """SB3-style ``predict`` for one :class:`~excav_gym.envs.trench_env.UR5TrenchEnv`."""
 
     def __init__(self, env, kbf: float = 3.0, lead: float = 0.03,
-                 retry_offsets: tuple[float, ...] = (0.03, -0.03, 0.06, -0.06, 0.09)) -> None:
+                 retry_offsets: tuple[float, ...] = (0.03, -0.03, 0.06, -0.06, 0.09),
+                 fallback_kbf: tuple[float, ...] = (2.0, 1.0)) -> None:
         self.env = env.unwrapped
         self.kbf, self.lead = float(kbf), float(lead)
         self.retry_offsets = tuple(retry_offsets)
+        self.fallback_kbf = tuple(fallback_kbf)
         self._last: np.ndarray | None = None
         self._retry = 0
 
@@ -59,10 +64,13 @@ class PaperProcedure:
                   and np.array_equal(obs[:n], self._last[:n]))
         self._retry = self._retry + 1 if failed else 0
         self._last = obs.copy()
-        off = 0.0
-        if self._retry:
-            off = self.retry_offsets[(self._retry - 1) % len(self.retry_offsets)]
-        return self.env.action_for(self.entry(obs) + off, self.kbf)
+        off, kbf = 0.0, self.kbf
+        m = len(self.fallback_kbf)
+        if 0 < self._retry <= m:
+            kbf = self.fallback_kbf[self._retry - 1]
+        elif self._retry > m:
+            off = self.retry_offsets[(self._retry - m - 1) % len(self.retry_offsets)]
+        return self.env.action_for(self.entry(obs) + off, kbf)
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         obs = np.asarray(obs)

@@ -15,9 +15,10 @@ One :meth:`CycleRunner.run` is one excavation cycle on the current soil:
    clearance, arm contact, time limit);
 3. **lift, swing, dump, return** (kinematic) - joint-space straight lines at the joint
    velocity cap (trapezoidal profile, ``acceleration_limit``) through: lift (tip
-   ``lift_height`` m up, bucket curled to ``carry_heading_deg``), carry (swing to
+   ``lift_height`` m up, bucket curled to ``carry_heading_deg``; pulled in where the arm
+   cannot reach that high out there), carry (swing to
    ``dump_swing`` at radius ``dump_r``, ``dump_height`` m above the spoil heap), dump
-   (heading turned to ``dump_heading_deg``: the bucket opens downwards, its holding
+   (heading turned on to ``dump_heading_deg``, -135 deg = 225: the bucket opens downwards, its holding
    capacity is zero and the soil model spills everything onto the spoil area as a
    repose cone), return (ready pose). Every kinematic segment steps the *same*
    :class:`~excav_gym.soil.SoilModel` at ``dt`` along the path, so spills in transport
@@ -291,9 +292,16 @@ class CycleRunner:
         c = self.cfg
         x, y = DigPlane.xy_cs(1.0, 0.0, c.ready_r, self.y_c)
         hm = self.soil.heightmap()
-        top = float(np.max(hm.heights[:, np.abs(hm.ys - y) <= 0.1]))
-        return self._ik(c.ready_r, max(top, self._surface(x, y)) + c.ready_height,
-                        c.start_heading_deg, 0.0, near=near)
+        rows = np.abs(hm.ys - y) <= 0.05
+        cols = (hm.xs >= c.region[0] - 0.1) & (hm.xs <= c.region[1] + 0.1)
+        top = float(np.max(hm.heights[np.ix_(cols, rows)]))
+        z = min(max(top, self._surface(x, y)) + c.ready_height, 0.25)
+        for dz in (0.0, -0.05, -0.1, -0.15):
+            try:
+                return self._ik(c.ready_r, z + dz, c.start_heading_deg, 0.0, near=near)
+            except ValueError:
+                continue
+        return self._ik(c.ready_r, 0.05, c.start_heading_deg, 0.0, near=near)
 
     def start_pose(self, x: float) -> tuple[np.ndarray, tuple[float, float, float, float]]:
         c = self.cfg
@@ -303,6 +311,16 @@ class CycleRunner:
         if not self.inner.task.start_ok(q, self.soil.heightmap()):
             raise ValueError(f"start pose at x={x:.3f} m is not clear of the terrain")
         return q, (x, z, h, 0.0)
+
+    def _lift_pose(self, r: float, z: float, swing: float) -> np.ndarray:
+        """The lift's end: ``z`` above the dig's end, the bucket curled; pulled in towards
+        the robot (5 cm at a time) where the arm cannot reach that far out and up."""
+        for dr in (0.0, -0.05, -0.10, -0.15, -0.20, -0.25):
+            try:
+                return self._ik(r + dr, z, self.cfg.carry_heading_deg, swing, near=self.q)
+            except ValueError:
+                continue
+        return self._ik(self.cfg.ready_r, z, self.cfg.carry_heading_deg, swing, near=self.q)
 
     # ----------------------------------------------------------------- kinematic moves
     def _move(self, q1: np.ndarray, record: list) -> tuple[float, float]:
@@ -362,14 +380,13 @@ class CycleRunner:
         # lift, carry, dump, return (kinematic, through the same soil model)
         p = u.pose_at(self.q)
         r, zt = p.tip
-        t_moves, sp = self._move(self._ik(r, zt + c.lift_height, c.carry_heading_deg, p.swing,
-                                          near=self.q), path)
+        t_moves, sp = self._move(self._lift_pose(r, zt + c.lift_height, p.swing), path)
         spilled += sp
         dx, dy = DigPlane.xy_cs(math.cos(c.dump_swing), math.sin(c.dump_swing), c.dump_r,
                                 self.y_c)
         hm = self.soil.heightmap()
         near = (np.hypot(*np.meshgrid(hm.xs - dx, hm.ys - dy, indexing="ij")) <= 0.12)
-        z_dump = float(hm.heights[near].max()) + c.dump_height
+        z_dump = min(float(hm.heights[near].max()) + c.dump_height, 0.25)
         t, sp = self._move(self._ik(c.dump_r, z_dump, c.carry_heading_deg, c.dump_swing,
                                     near=self.q), path)
         t_moves += t

@@ -352,6 +352,9 @@ def main(argv=None) -> int:
     p.add_argument("--terrains", default=None, help="comma-separated kinds (flat,slope,random)")
     p.add_argument("--seed", type=int, default=100_000, help="first task seed (--model)")
     p.add_argument("--out", type=Path, default=None, help="output folder")
+    p.add_argument("--video", action="store_true",
+                   help="also write videos/<kind>.mp4 in the output folder: the policy and "
+                        "the planner side by side on each kind's first task")
     a = p.parse_args(argv)
     try:
         kinds = tuple(a.terrains.split(",")) if a.terrains else None
@@ -366,6 +369,8 @@ def main(argv=None) -> int:
             if not (a.run / "config.yaml").is_file():
                 raise ValueError(f"{a.run} is not a run folder (no config.yaml)")
             evaluate_run(a.run, a.episodes, kinds, out_dir=a.out)
+            if a.video:
+                _run_videos(a.run, kinds, a.out)
             return 0
         if a.algo is None:
             raise ValueError("--model needs --algo")
@@ -389,7 +394,27 @@ def _evaluate_model(a, kinds) -> int:
     data = write_results(out, res, {"title": f"{a.model.name} vs planner", "model": str(a.model)})
     plots.bucket_paths(res["records"], out)
     print(markdown(data["rows"], SHORT))
+    if a.video:
+        from agents.video import write_videos
+
+        write_videos(model, kinds, a.seed, out / "videos", residual_scale=0.3 if a.residual
+                     else None)
+        print(f"videos: {out / 'videos'}")
     return 0
+
+
+def _run_videos(run_dir: Path, kinds, out_dir: Path | None) -> None:
+    """``--video`` for a run folder: its final model against the planner."""
+    from agents.algos import load_model
+    from agents.config import load
+    from agents.video import write_videos
+
+    cfg = load(run_dir / "config.yaml")
+    model = load_model(cfg.algo, run_dir / "final_model.zip")
+    out = Path(out_dir or run_dir / "evaluation") / "videos"
+    write_videos(model, tuple(kinds or cfg.eval.terrains), cfg.eval.seed, out, cfg.env,
+                 cfg.expert, cfg.residual_scale if cfg.warmstart == "residual" else None)
+    print(f"videos: {out}")
 
 
 if __name__ == "__main__":

@@ -43,6 +43,11 @@ def parser(prog: str = "train.py") -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue --out from its newest checkpoint")
     p.add_argument("--demos", type=Path, default=None, help="use this demonstration file (.npz)")
     p.add_argument("--demo-episodes", type=int, default=None, help="expert episodes to collect")
+    p.add_argument("--backend", choices=("process", "ray"), default=None,
+                   help="where demonstrations are collected: this machine's process pool "
+                        "(default) or Ray")
+    p.add_argument("--ray-address", default=None,
+                   help="a running Ray cluster (HOST:PORT) for --backend ray (default: local)")
     p.add_argument("--eval-episodes", type=int, default=None, help="evaluation tasks per terrain")
     return p
 
@@ -68,7 +73,10 @@ def build_config(a: argparse.Namespace):
                                     ("timesteps", a.timesteps), ("n_envs", a.n_envs),
                                     ("seed", a.seed)) if v is not None}
     demos = {k: v for k, v in (("file", str(a.demos) if a.demos else None),
-                               ("episodes", a.demo_episodes)) if v is not None}
+                               ("episodes", a.demo_episodes), ("backend", a.backend),
+                               ("ray_address", a.ray_address)) if v is not None}
+    if a.ray_address is not None and (a.backend or "process") != "ray":
+        raise ValueError("--ray-address needs --backend ray")
     if demos:
         over["demos"] = demos
     if a.eval_episodes is not None:

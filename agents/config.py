@@ -32,19 +32,26 @@ class DemoConfig:
     """Expert demonstrations: ``episodes`` successful episodes on resets seeded from
     ``seed`` (on the training terrains), collected by ``workers`` processes, the executed
     actions with Gaussian ``noise`` (std, labels stay the expert's: DART); or read from
-    ``file`` (a ``.npz`` from :func:`agents.demos.save`) instead."""
+    ``file`` (a ``.npz`` from :func:`agents.demos.save`, or ``minari:ID``) instead.
+    ``backend``: ``process`` (this machine's process pool) or ``ray`` (Ray actors, on the
+    cluster at ``ray_address``, else a local Ray)."""
 
     episodes: int = 400
     workers: int = 2
     seed: int = 1000
     noise: float = 0.03
     file: str | None = None
+    backend: str = "process"
+    ray_address: str | None = None
 
     def __post_init__(self) -> None:
         int_min("demos.episodes", self.episodes, 1)
         interval("demos.noise", self.noise, 0.0, 1.0)
         int_min("demos.workers", self.workers, 1)
         int_min("demos.seed", self.seed, 0)
+        from agents.distributed import BACKENDS
+
+        one_of("demos.backend", self.backend, BACKENDS)
 
 
 @dataclass(frozen=True)

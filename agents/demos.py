@@ -201,19 +201,27 @@ def collect(
     max_attempts: int | None = None,
     noise: float = 0.0,
     env: EnvConfig | None = None,
+    backend: str = "process",
+    ray_address: str | None = None,
 ) -> DemoSet:
     """``n_episodes`` expert episodes on resets seeded ``seed, seed+1, ...`` (failed
     episodes are skipped when ``only_success``; at most ``max_attempts`` resets, default
     ``2 * n_episodes + 4``). ``workers <= 1`` runs in this process. ``noise``: std of
     the Gaussian noise added to the executed actions (labels stay the expert's);
     ``expert``/``env``: the expert's and the environment's configuration (``None``: the
-    defaults)."""
+    defaults). ``backend="ray"``: the episodes run on ``workers`` Ray actors
+    (:class:`agents.distributed.RayPool`; the cluster at ``ray_address``, else a local Ray)
+    instead of the process pool; the same seeds, the same demonstrations."""
     from tqdm import tqdm
+
+    from agents.distributed import BACKENDS
 
     if n_episodes < 1:
         raise ValueError(f"n_episodes={n_episodes} is invalid: at least 1")
     if not (np.isfinite(noise) and 0.0 <= noise <= 1.0):
         raise ValueError(f"noise={noise!r} is invalid: allowed [0, 1]")
+    if backend not in BACKENDS:
+        raise ValueError(f"backend={backend!r} is invalid; allowed: {', '.join(BACKENDS)}")
     kinds = tuple(kinds)
     limit = max_attempts or 2 * n_episodes + 4
     kept: list[dict] = []
@@ -227,7 +235,20 @@ def collect(
             kept.append(ep)
             bar.update(1)
 
-    if workers <= 1:
+    if backend == "ray":
+        from agents.distributed import RayPool
+
+        with RayPool(max(workers, 1), _init_worker, (kinds, expert, noise, env), _episode,
+                     ray_address) as pool:
+            next_seed = seed
+            while len(kept) < n_episodes and attempted < limit:
+                batch = min(limit - attempted, max(n_episodes - len(kept), workers))
+                seeds = range(next_seed, next_seed + batch)
+                next_seed += batch
+                attempted += batch
+                for ep in pool.map(seeds):
+                    take(ep)
+    elif workers <= 1:
         _init_worker(kinds, expert, noise, env)
         s = seed
         while len(kept) < n_episodes and attempted < limit:

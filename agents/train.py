@@ -281,7 +281,8 @@ def _setup(plan: Plan, session: int):
         else:
             d = cfg.demos
             demos = demos_mod.collect(d.episodes, d.seed, cfg.train_terrains, d.workers,
-                                      expert=cfg.expert, noise=d.noise, env=cfg.env)
+                                      expert=cfg.expert, noise=d.noise, env=cfg.env,
+                                      backend=d.backend, ray_address=d.ray_address)
             _say(f"demonstrations: {demos.n_episodes} expert episodes ({len(demos)} steps; "
                  f"expert success {demos.n_episodes}/{demos.attempted}, "
                  f"{demos.steps_used} env steps in all)")

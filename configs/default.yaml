@@ -42,6 +42,8 @@ demos:
   seed: 1000
   noise: 0.03
   file: null
+  backend: process
+  ray_address: null
 bc:
   epochs: 200
   batch_size: 256

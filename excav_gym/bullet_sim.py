@@ -40,14 +40,51 @@ payload, commands) and rebuilds a ``DIRECT`` client on unpickling.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+import os
+import sys
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-import pybullet
-from pybullet_utils.bullet_client import BulletClient
+
+
+@contextlib.contextmanager
+def _silenced():
+    """File descriptors 1 and 2 to /dev/null meanwhile: PyBullet's C code prints a "build
+    time" banner on import and an ``argv[0]=`` line on connect, which Python cannot
+    intercept. The C stdio buffers are flushed before the descriptors come back, so nothing
+    printed meanwhile leaks out later; anything else (no usable descriptors): no-op."""
+    try:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        saved = (os.dup(1), os.dup(2))
+    except (OSError, ValueError, AttributeError):
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        try:
+            import ctypes
+
+            ctypes.CDLL(None).fflush(None)
+        except (OSError, AttributeError):
+            pass
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+with _silenced():
+    import pybullet
+    from pybullet_utils.bullet_client import BulletClient
 
 from excav_gym.bullet_assets import visual_urdf
 from excav_gym.config import ACTIVE_JOINTS, JOINT_NAMES, RobotConfig
@@ -144,7 +181,8 @@ class BulletSim:
     # ----------------------------------------------------------------- construction
     def _build(self) -> None:
         mode = pybullet.GUI if self.gui else pybullet.DIRECT
-        c = BulletClient(connection_mode=mode)
+        with _silenced() if mode == pybullet.DIRECT else contextlib.nullcontext():
+            c = BulletClient(connection_mode=mode)
         self._client = c
         # hot calls bound once (BulletClient.__getattr__ builds a partial on every access)
         cid = c._client

@@ -94,6 +94,6 @@ def test_missing_sb3_contrib_is_one_line_naming_the_package(tmp_path):
     r = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
                        env={**os.environ, "PYTHONPATH": str(ROOT)}, timeout=120)
     assert r.returncode == 2, r.stderr
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]  # PyBullet is silent too
     assert len(lines) == 1 and "sb3-contrib" in lines[0], r.stderr
     assert not (tmp_path / "r").exists()

@@ -60,7 +60,9 @@ def run_episode(env, policy, seed: int, keep_profiles: bool = False) -> dict:
         rec.append({k: info[k] for k in (
             "entry_x", "kbf_request", "kbf", "feasible", "dig_reason", "cycle_time", "dig_time",
             "move_time", "removed_volume", "collected_volume", "spilled_volume",
-            "dumped_volume", "cost", "region_above_volume", "volume_error", "plan_time_s")})
+            "dumped_volume", "cost", "region_above_volume", "volume_error")})
+        rec[-1]["plan_time_s"] = float(u.last_cycle.plan_time_s)
+        rec[-1]["wall_s"] = float(u.last_cycle.wall_s)
         if keep_profiles:
             profiles.append(u.profile_line(xs).tolist())
         if term or trunc:

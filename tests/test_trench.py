@@ -170,8 +170,7 @@ def test_determinism_per_seed(env):
     (a0, a1, ra, ia), (b0, b1, rb, ib) = out
     assert np.array_equal(a0, b0) and np.array_equal(a1, b1) and ra == rb
     for k in TRENCH_INFO_KEYS:
-        if k != "plan_time_s":
-            assert ia[k] == ib[k], k
+        assert ia[k] == ib[k], k
 
 
 def test_infeasible_request_costs_time_and_penalty_without_crash():

@@ -380,13 +380,14 @@ class CycleRunner:
         # lift, carry, dump, return (kinematic, through the same soil model)
         p = u.pose_at(self.q)
         r, zt = p.tip
-        t_moves, sp = self._move(self._lift_pose(r, zt + c.lift_height, p.swing), path)
+        z_lift = min(max(zt + c.lift_height, 0.0), 0.25)  # a failed dig can end far down
+        t_moves, sp = self._move(self._lift_pose(r, z_lift, p.swing), path)
         spilled += sp
         dx, dy = DigPlane.xy_cs(math.cos(c.dump_swing), math.sin(c.dump_swing), c.dump_r,
                                 self.y_c)
         hm = self.soil.heightmap()
         near = (np.hypot(*np.meshgrid(hm.xs - dx, hm.ys - dy, indexing="ij")) <= 0.12)
-        z_dump = min(float(hm.heights[near].max()) + c.dump_height, 0.25)
+        z_dump = min(max(float(hm.heights[near].max()) + c.dump_height, 0.0), 0.25)
         t, sp = self._move(self._ik(c.dump_r, z_dump, c.carry_heading_deg, c.dump_swing,
                                     near=self.q), path)
         t_moves += t

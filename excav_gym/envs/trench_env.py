@@ -59,9 +59,10 @@ TRENCH_INFO_KEYS: tuple[str, ...] = (
     "spilled_volume", "dumped_volume", "cycle_time", "dig_time", "move_time", "total_time",
     "cycles", "region_done", "is_success", "feasible", "dig_reason", "entry_x", "kbf_request",
     "kbf", "region_above_volume", "spoil_volume", "held_volume", "total_volume",
-    "volume_error", "plan_time_s", "terrain_kind",
+    "volume_error", "terrain_kind",
 )
-"""The keys of every ``info`` (reset and step)."""
+"""The keys of every ``info`` (reset and step); all deterministic per seed (wall-clock
+figures such as the planning time are on :attr:`UR5TrenchEnv.last_cycle`)."""
 
 
 def _action(action: Any) -> np.ndarray:
@@ -186,7 +187,6 @@ class UR5TrenchEnv(gym.Env):
             "held_volume": float(soil.held_volume),
             "total_volume": total,
             "volume_error": abs(total - self._total0) / max(abs(self._total0), 1e-12),
-            "plan_time_s": float(res.plan_time_s) if res else 0.0,
             "terrain_kind": self._kind,
         })
         return info

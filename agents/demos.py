@@ -255,7 +255,9 @@ def collect(
             take(_episode(s))
             s, attempted = s + 1, attempted + 1
     else:
-        for var in _THREAD_VARS:  # one BLAS/OpenMP thread per worker (inherited at spawn)
+        # one BLAS/OpenMP thread per worker (inherited at spawn); the expert also limits its
+        # solves (planners.threads), and a user's EXCAV_SOLVER_THREADS wins over this default
+        for var in _THREAD_VARS if "EXCAV_SOLVER_THREADS" not in os.environ else ():
             os.environ.setdefault(var, "1")
         ctx = mp.get_context("spawn")
         with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,

@@ -53,6 +53,7 @@ from agents.rollout import rollout
 from excav_gym.plane import DigPlane
 from planners.one_stage import plan as one_stage_plan
 from planners.request import PlanRequest
+from planners.threads import solver_threads
 
 PHASES = ("approach", "dig", "lift")
 
@@ -124,7 +125,8 @@ class PlannerExpert:
         )
         t0 = time.perf_counter()
         try:
-            res = one_stage_plan(req)
+            with solver_threads():  # one BLAS thread per solve (EXCAV_SOLVER_THREADS)
+                res = one_stage_plan(req)
         except ValueError:
             res = None
         self.plan_time_s += time.perf_counter() - t0

@@ -1,22 +1,33 @@
-"""Benchmark of the trajectory planner: the paper's 12 conditions and a seeded random sweep.
+"""Benchmark of the trajectory planner, every timing also as a ratio to a reference solve.
 
 Usage (from the repository root)::
 
-    PYTHONPATH=. python benchmarks/planner_bench.py                  # 12 conditions + 100 sweep
-    PYTHONPATH=. python benchmarks/planner_bench.py --sweep 20 --limit-threads
-    PYTHONPATH=. python benchmarks/planner_bench.py --no-paper --sweep 100 --workers 2 \
-        --out results/planner_bench_full.json
+    python benchmarks/planner_bench.py                                # 12 conditions, length
+    python benchmarks/planner_bench.py --objective time --sweep 100   # + 100 random requests
+    python benchmarks/planner_bench.py --objective time --method two-stage-length
+    python benchmarks/planner_bench.py --objective length --finish-time 5 --solver ipopt
 
-(a) The paper's conditions: start x in {0.6, 0.8} m, terrain ``flat:0`` / ``flat:-0.1``,
-fill factor range ``(K, K + 0.25)`` for K in {1, 2, 3}. (b) ``--sweep N`` random requests
+Machine speed here changes from run to run, so every solve time is also reported as
+``x ref``: its ratio to the reference SciPy SLSQP solve of the same size
+(``../shared/bench/ref_slsqp.py``, its printed median), measured in the same run, before
+and after the planner's requests (the ratio uses the mean of the two).
+
+(a) The paper's 12 conditions: start x in {0.6, 0.8} m, terrain ``flat:0`` / ``flat:-0.1``,
+fill factor range ``(K, K + 0.25)`` for K in {1, 2, 3}
+(:data:`planners.compare.conditions.CONDITIONS`). (b) ``--sweep N`` random requests
 (seeded by ``--seed``): terrain ``flat:Z``, ``slope:Z:DEG`` (``|DEG| <= 10``) or
 ``random:SEED``, Z in [-0.1, 0], start x in [0.55, 0.85] m, K_bf range ``(lo, lo + 0.25)``
-with lo in [1, 2.75].
+with lo in [1, 2.75]. Single start by default (``--starts``); each method's own initial
+intervals (2 s for the time objective of ``one-stage`` and for the two-stage methods).
+(c) The command line a user types, in fresh processes: ``python -m planners --help`` and
+``python -m planners plan ...`` on the first condition (wall time against its
+``solve_time_s``).
 
-The planner is only measured, never tuned here. Solve times are the planner's own
-``solve_time_s`` over every request of a group (failures included). The JSON written to
-``--out`` is rewritten atomically after every finished request, so an interrupted run keeps
-what it had; a Markdown copy of the table goes next to it (``.md``).
+A plan counts as a success when it passes the dense check and is the method's own result;
+a fallback (``extra.fallback``, e.g. ``one-stage-warm`` returning its warm start) is counted
+apart. The JSON written to ``--out`` (median, p90, max, success, fallbacks, per-condition
+durations and solve times) is rewritten atomically after every request; a Markdown copy
+of the tables goes next to it (``.md``). The planner is only measured, never tuned here.
 """
 
 from __future__ import annotations
@@ -32,7 +43,11 @@ if __name__ == "__main__" and "--limit-threads" in sys.argv:
         os.environ[_v] = "1"
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import platform  # noqa: E402
+import statistics  # noqa: E402
+import subprocess  # noqa: E402
+import tempfile  # noqa: E402
 import time  # noqa: E402
 from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -40,40 +55,35 @@ from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+ROOT = Path(__file__).resolve().parents[1]
 if __package__ in (None, ""):  # run as a script: make the repository importable
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    sys.path.insert(0, str(ROOT))
 
 from excav_gym.fileio import write_json_atomic, write_text_atomic  # noqa: E402
 
-TARGETS = {
-    "paper_success": 12,  # of the 12 conditions
-    "sweep_success": 0.98,
-    "median_ms": 150.0,
-    "p90_ms": 500.0,
+REF_SCRIPT = ROOT.parent / "shared" / "bench" / "ref_slsqp.py"
+"""The reference solve (prints its median wall time in seconds)."""
+
+TARGETS: dict[str, dict[str, float]] = {
+    "time": {"median_x_ref": 10.0, "p90_x_ref": 30.0, "success_rate": 0.98},
+    "length": {"median_x_ref": 3.0, "success_rate": 1.0},
+    "finish": {"median_x_ref": 10.0, "success_rate": 1.0},
 }
-"""What the planner is meant to reach (printed beside the measurement)."""
+"""Issue 12's targets per kind of request (``finish``: a fixed ``--finish-time``)."""
+CLI_TARGETS = {"help_s": 0.5, "plan_overhead_s": 1.0}
+"""``--help`` wall time (s); a plan call's wall time minus its solve time (s)."""
 
 
 # --------------------------------------------------------------------- requests
-def paper_conditions(objective: str) -> list[dict[str, Any]]:
-    """The paper's 12 test conditions as plain request specs."""
-    out = []
-    for x in (0.6, 0.8):
-        for z in (0.0, -0.1):
-            for k in (1.0, 2.0, 3.0):
-                out.append({
-                    "group": "paper",
-                    "name": f"x={x:g} flat:{z:g} K={k:g}",
-                    "terrain": f"flat:{z:g}",
-                    "start_x": x,
-                    "kbf": [k, k + 0.25],
-                    "objective": objective,
-                    "seed": 0,
-                })
-    return out
+def paper_conditions() -> list[dict[str, Any]]:
+    """The paper's 12 test conditions as plain request specs (seed 0)."""
+    from planners.compare.conditions import CONDITIONS
+
+    return [{"group": "paper", "name": c.name, "terrain": c.terrain, "start_x": c.x,
+             "kbf": [c.kbf, c.kbf + 0.25], "seed": 0} for c in CONDITIONS]
 
 
-def sweep_requests(n: int, seed: int, objective: str) -> list[dict[str, Any]]:
+def sweep_requests(n: int, seed: int) -> list[dict[str, Any]]:
     """``n`` random request specs, reproducible from ``seed``."""
     rng = np.random.default_rng(seed)
     out = []
@@ -87,127 +97,202 @@ def sweep_requests(n: int, seed: int, objective: str) -> list[dict[str, Any]]:
         else:
             terrain = f"random:{int(rng.integers(0, 1_000_000))}"
         lo = round(float(rng.uniform(1.0, 2.75)), 3)
-        out.append({
-            "group": "sweep",
-            "name": f"sweep {i}",
-            "terrain": terrain,
-            "start_x": round(float(rng.uniform(0.55, 0.85)), 4),
-            "kbf": [lo, round(lo + 0.25, 3)],
-            "objective": objective,
-            "seed": i,
-        })
+        out.append({"group": "sweep", "name": f"sweep {i}", "terrain": terrain,
+                    "start_x": round(float(rng.uniform(0.55, 0.85)), 4),
+                    "kbf": [lo, round(lo + 0.25, 3)], "seed": i})
     return out
 
 
-def run_one(spec: dict[str, Any], method: str = "one-stage") -> dict[str, Any]:
-    """Plan one request spec; returns a flat, JSON-ready record (never raises ValueError)."""
+def run_one(spec: dict[str, Any], opts: dict[str, Any]) -> dict[str, Any]:
+    """Plan one request spec with ``opts`` (method, objective, solver, starts, finish_time,
+    vmax); returns a flat, JSON-ready record (a bad request is status ``error``)."""
     from planners.methods import get_method
     from planners.request import PlanRequest
+    from planners.threads import solver_threads
 
-    rec = dict(spec)
-    rec["method"] = method
+    rec = {**spec, "method": opts["method"]}
     t0 = time.perf_counter()
     try:
         req = PlanRequest.from_spec(
             spec["terrain"], start_x=spec["start_x"], kbf=tuple(spec["kbf"]),
-            objective=spec["objective"], seed=spec["seed"],
+            objective=opts["objective"], seed=spec["seed"], n_starts=opts["starts"],
+            solver=opts["solver"], finish_time=opts["finish_time"], vmax=opts["vmax"],
         )
-        res = get_method(method)(req)
+        planner = get_method(opts["method"])
+        with solver_threads(opts["threads"]):
+            res = planner(req)
     except ValueError as err:
-        rec.update(status="error", message=str(err), wall_s=time.perf_counter() - t0,
+        rec.update(status="error", message=str(err), fallback=False,
                    solve_time_s=time.perf_counter() - t0, iterations=0, max_violation=None,
                    kbf_achieved=None, duration=None, joint_length=None, starts=0)
         return rec
-    wall = time.perf_counter() - t0
     mv = res.max_violation
+    has = bool(res.samples)
     rec.update(
-        status=res.status,
-        message=res.message,
-        wall_s=wall,
-        solve_time_s=float(res.solve_time_s),
-        iterations=int(res.iterations),
+        status=res.status, message=res.message, fallback=bool(res.extra.get("fallback", False)),
+        solve_time_s=float(res.solve_time_s), iterations=int(res.iterations),
         max_violation=float(mv) if np.isfinite(mv) else None,
-        kbf_achieved=float(res.kbf) if res.samples else None,
-        duration=float(res.duration) if res.samples else None,
-        joint_length=float(res.joint_length) if res.samples else None,
+        kbf_achieved=float(res.kbf) if has else None,
+        duration=float(res.duration) if has else None,
+        joint_length=float(res.joint_length) if has else None,
         starts=int(res.extra.get("starts", 0)),
     )
     return rec
 
 
+def is_success(rec: dict[str, Any]) -> bool:
+    """The method's own plan passed the dense check (a fallback does not count)."""
+    return rec["status"] == "success" and not rec.get("fallback", False)
+
+
+# --------------------------------------------------------------------- reference and CLI
+def reference_solve(script: Path = REF_SCRIPT) -> float | None:
+    """The reference solve's median (s), run in a fresh process; ``None`` if unavailable."""
+    if not script.exists():
+        return None
+    p = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=600)
+    try:
+        return float(p.stdout.strip().splitlines()[-1])
+    except (ValueError, IndexError):
+        return None
+
+
+def _planners_cli(*args: str, timeout: float = 600.0) -> tuple[float, subprocess.CompletedProcess]:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(ROOT), env.get("PYTHONPATH")]))
+    env.setdefault("MPLBACKEND", "Agg")
+    t0 = time.perf_counter()
+    p = subprocess.run([sys.executable, "-m", "planners", *args], cwd=ROOT, env=env,
+                       capture_output=True, text=True, timeout=timeout)
+    return time.perf_counter() - t0, p
+
+
+def cli_timings(spec: dict[str, Any], opts: dict[str, Any], plans: int) -> dict[str, Any]:
+    """Wall times of ``python -m planners --help`` (median of 3) and of ``plans`` calls
+    of ``python -m planners plan`` on ``spec``, each against the plan's ``solve_time_s``."""
+    helps = [_planners_cli("--help")[0] for _ in range(3)]
+    out: dict[str, Any] = {"help_s": statistics.median(helps), "help_runs_s": helps, "plan": []}
+    kbf = ",".join(f"{v:g}" for v in spec["kbf"])
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(plans):
+            path = Path(tmp) / f"plan{i}.json"
+            args = ["plan", "--terrain", spec["terrain"], "--start-x", f"{spec['start_x']:g}",
+                    "--kbf", kbf, "--objective", opts["objective"], "--method", opts["method"],
+                    "--solver", opts["solver"], "--starts", str(opts["starts"]),
+                    "--seed", str(spec["seed"]), "--out", str(path)]
+            if opts["finish_time"] is not None:
+                args += ["--finish-time", f"{opts['finish_time']:g}"]
+            if opts["vmax"] is not None:
+                args += ["--vmax", f"{opts['vmax']:g}"]
+            wall, p = _planners_cli(*args)
+            rec: dict[str, Any] = {"command": "python -m planners " + " ".join(args[:-2]),
+                                   "returncode": p.returncode, "wall_s": wall}
+            if path.exists():
+                d = json.loads(path.read_text())
+                rec.update(status=d["status"], solve_time_s=d["solve_time_s"],
+                           overhead_s=wall - d["solve_time_s"])
+            else:
+                rec["stderr"] = p.stderr.strip()[-300:]
+            out["plan"].append(rec)
+    return out
+
+
 # --------------------------------------------------------------------- statistics
-def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """Success rate, solve-time median/p90 (ms), median iterations, worst success violation."""
+def summarize(records: list[dict[str, Any]], ref: float | None) -> dict[str, Any]:
+    """Success, fallbacks, solve-time median/p90/max (s and x ref), median iterations."""
     n = len(records)
     if n == 0:
         return {"n": 0}
-    ok = [r for r in records if r["status"] == "success"]
-    ms = np.array([1e3 * r["solve_time_s"] for r in records])
-    ok_ms = np.array([1e3 * r["solve_time_s"] for r in ok]) if ok else np.zeros(0)
+    s = np.array([r["solve_time_s"] for r in records])
+    ok = [r for r in records if is_success(r)]
+    durations = [r["duration"] for r in ok]
     viol = [r["max_violation"] for r in ok if r["max_violation"] is not None]
-    return {
-        "n": n,
-        "success": len(ok),
-        "success_rate": len(ok) / n,
-        "median_ms": float(np.median(ms)),
-        "p90_ms": float(np.percentile(ms, 90)),
-        "max_ms": float(ms.max()),
-        "median_ms_success": float(np.median(ok_ms)) if ok else None,
+    out = {
+        "n": n, "success": len(ok), "success_rate": len(ok) / n,
+        "fallbacks": sum(bool(r.get("fallback")) and r["status"] == "success" for r in records),
+        "median_s": float(np.median(s)), "p90_s": float(np.percentile(s, 90)),
+        "max_s": float(s.max()),
         "median_iterations": float(np.median([r["iterations"] for r in records])),
         "median_starts": float(np.median([r["starts"] for r in records])),
+        "mean_duration": float(np.mean(durations)) if durations else None,
         "worst_violation_success": float(max(viol)) if viol else None,
-        "statuses": {s: sum(r["status"] == s for r in records)
-                     for s in sorted({r["status"] for r in records})},
+        "statuses": {k: sum(r["status"] == k for r in records)
+                     for k in sorted({r["status"] for r in records})},
     }
+    for k in ("median", "p90", "max"):
+        out[f"{k}_x_ref"] = out[f"{k}_s"] / ref if ref else None
+    return out
 
 
-def _fmt(v: Any, spec: str = ".1f") -> str:
+def _fmt(v: Any, spec: str = ".2f") -> str:
     return "-" if v is None else format(v, spec)
 
 
-def table(summary: dict[str, dict[str, Any]], records: list[dict[str, Any]]) -> str:
-    """Markdown tables: per group with targets, then per paper condition."""
-    t = TARGETS
+def targets_met(summary: dict[str, Any], kind: str) -> dict[str, dict[str, Any]]:
+    """Each target of ``kind`` against a group's summary."""
+    out = {}
+    for k, limit in TARGETS[kind].items():
+        v = summary.get(k)
+        met = None if v is None else bool(v >= limit if k == "success_rate" else v <= limit)
+        out[k] = {"target": f">= {limit:g}" if k == "success_rate" else f"<= {limit:g}",
+                  "value": v, "met": met}
+    return out
+
+
+def table(data: dict[str, Any]) -> str:
+    """Markdown tables: per group with targets, per request (paper), the command line."""
+    ref, kind = data["reference_s"], data["config"]["kind"]
+    t = TARGETS[kind]
     lines = [
-        "| group | n | success | target | median ms | p90 ms | max ms | median it | "
-        "median starts | worst viol (succ.) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        f"Reference solve: {_fmt(ref, '.4f')} s (before {_fmt(data['reference_runs_s'][0], '.4f')}, "
+        f"after {_fmt(data['reference_runs_s'][-1], '.4f')}); method `{data['config']['method']}`, "
+        f"objective `{data['config']['objective']}`, solver `{data['config']['solver']}`, "
+        f"{data['config']['starts']} start(s).", "",
+        "| group | n | success | fallbacks | median s (x ref) | p90 s (x ref) | max s (x ref) | "
+        "median it | mean T (s) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
-    for g, s in summary.items():
+    for g, s in data["summary"].items():
         if not s.get("n"):
             continue
-        target = (f"{t['paper_success']}/12" if g == "paper"
-                  else f">= {100 * t['sweep_success']:.0f}%")
         lines.append(
-            f"| {g} | {s['n']} | {s['success']}/{s['n']} ({100 * s['success_rate']:.0f}%) | "
-            f"{target} | {s['median_ms']:.0f} (<= {t['median_ms']:.0f}) | "
-            f"{s['p90_ms']:.0f} (<= {t['p90_ms']:.0f}) | {s['max_ms']:.0f} | "
-            f"{s['median_iterations']:.0f} | {s['median_starts']:.0f} | "
-            f"{_fmt(s['worst_violation_success'], '.2g')} |"
+            f"| {g} | {s['n']} | {s['success']}/{s['n']} ({100 * s['success_rate']:.0f}%, "
+            f"target >= {100 * t['success_rate']:.0f}%) | {s['fallbacks']} "
+            f"| {s['median_s']:.3f} ({_fmt(s['median_x_ref'], '.1f')}, target <= {t['median_x_ref']:g}) "
+            f"| {s['p90_s']:.3f} ({_fmt(s['p90_x_ref'], '.1f')}"
+            + (f", target <= {t['p90_x_ref']:g}" if "p90_x_ref" in t else "") + ") "
+            f"| {s['max_s']:.3f} ({_fmt(s['max_x_ref'], '.1f')}) | {s['median_iterations']:.0f} "
+            f"| {_fmt(s['mean_duration'], '.3f')} |"
         )
-    paper = [r for r in records if r["group"] == "paper"]
+    paper = [r for r in data["results"] if r["group"] == "paper"]
     if paper:
-        lines += [
-            "",
-            "| condition | status | solve ms | it | starts | K_bf | range | T (s) | "
-            "length | max viol |",
-            "|---|---|---|---|---|---|---|---|---|---|",
-        ]
-        for r in sorted(paper, key=lambda r: r["name"]):
+        lines += ["", "| condition | status | T (s) | solve s | x ref | it | K_bf | max viol |",
+                  "|---|---|---|---|---|---|---|---|"]
+        for r in paper:
+            status = r["status"] + (" (fallback)" if r.get("fallback") else "")
+            xr = r["solve_time_s"] / ref if ref else None
             lines.append(
-                f"| {r['name']} | {r['status']} | {1e3 * r['solve_time_s']:.0f} | "
-                f"{r['iterations']} | {r['starts']} | {_fmt(r['kbf_achieved'], '.3f')} | "
-                f"[{r['kbf'][0]:g}, {r['kbf'][1]:g}] | {_fmt(r['duration'], '.2f')} | "
-                f"{_fmt(r['joint_length'], '.4f')} | {_fmt(r['max_violation'], '.2g')} |"
+                f"| {r['name']} | {status} | {_fmt(r['duration'], '.3f')} | {r['solve_time_s']:.3f} "
+                f"| {_fmt(xr, '.1f')} | {r['iterations']} | {_fmt(r['kbf_achieved'], '.3f')} "
+                f"| {_fmt(r['max_violation'], '.2g')} |"
             )
-    bad = [r for r in records if r["status"] != "success"]
+    cli = data.get("cli")
+    if cli:
+        lines += ["", f"Command line: `python -m planners --help` {cli['help_s']:.3f} s "
+                  f"(median of 3; target <= {CLI_TARGETS['help_s']:g} s)."]
+        for p in cli["plan"]:
+            if "solve_time_s" in p:
+                lines.append(f"`{p['command']}`: wall {p['wall_s']:.3f} s, solve "
+                             f"{p['solve_time_s']:.3f} s, overhead {p['overhead_s']:.3f} s "
+                             f"(target <= {CLI_TARGETS['plan_overhead_s']:g} s); {p['status']}.")
+            else:
+                lines.append(f"`{p['command']}`: exit {p['returncode']}: {p.get('stderr', '')}")
+    bad = [r for r in data["results"] if not is_success(r)]
     if bad:
         lines += ["", "Not successful:", ""]
-        for r in bad:
-            lines.append(
-                f"- {r['name']} ({r['terrain']}, x={r['start_x']}, K_bf={r['kbf']}): "
-                f"{r['status']}: {r['message']}"
-            )
+        lines += [f"- {r['name']} ({r['terrain']}, x={r['start_x']}, K_bf={r['kbf']}): "
+                  f"{r['status']}{' (fallback)' if r.get('fallback') else ''}: {r['message']}"
+                  for r in bad]
     return "\n".join(lines)
 
 
@@ -216,87 +301,118 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--objective", default="length", help="planner objective (default length)")
     p.add_argument("--method", default="one-stage", help="planning method (default one-stage)")
-    p.add_argument("--sweep", type=int, default=100, help="random requests (default 100; 0: none)")
+    p.add_argument("--solver", default="slsqp", help="slsqp (default) | ipopt")
+    p.add_argument("--finish-time", type=float, default=None, help="fixed total time (s)")
+    p.add_argument("--vmax", type=float, default=None, help="joint velocity cap (rad/s)")
+    p.add_argument("--starts", type=int, default=1, help="multi-starts per request (default 1)")
+    p.add_argument("--sweep", type=int, default=0, help="random requests (default 0)")
     p.add_argument("--seed", type=int, default=0, help="seed of the random sweep")
     p.add_argument("--no-paper", action="store_true", help="skip the paper's 12 conditions")
+    p.add_argument("--limit", type=int, default=None, help="only the first N paper conditions")
+    p.add_argument("--cli", type=int, default=1,
+                   help="command-line plan calls to time (default 1; 0: no command-line timing)")
+    p.add_argument("--ref", default=str(REF_SCRIPT), help="reference solve script")
     p.add_argument("--workers", type=int, default=1, help="process pool size (default 1)")
+    p.add_argument("--threads", default=None,
+                   help="BLAS threads per solve (default $EXCAV_SOLVER_THREADS or 1; 0: no limit)")
     p.add_argument("--limit-threads", action="store_true",
-                   help="force single-threaded BLAS/OpenMP (target is one core)")
+                   help="also set the *_NUM_THREADS variables to 1 before numpy loads")
     p.add_argument("--out", default="results/planner_bench.json", help="JSON to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p
 
 
-def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    if args.sweep < 0 or args.workers < 1:
-        sys.stderr.write("error: --sweep must be >= 0 and --workers >= 1\n")
-        return 2
+def _validate(args: argparse.Namespace) -> None:
     from planners.methods import METHODS
     from planners.objectives import OBJECTIVES
+    from planners.request import SOLVERS
+    from planners.threads import parse_threads
 
-    if args.objective not in OBJECTIVES or args.method not in METHODS:
-        sys.stderr.write(
-            f"error: objective must be one of {', '.join(OBJECTIVES)} and method one of "
-            f"{', '.join(sorted(METHODS))}\n"
-        )
+    if args.sweep < 0 or args.workers < 1 or args.starts < 1 or args.cli < 0:
+        raise ValueError("--sweep and --cli must be >= 0, --workers and --starts >= 1")
+    if args.objective not in OBJECTIVES:
+        raise ValueError(f"--objective {args.objective!r} is unknown; allowed: {', '.join(OBJECTIVES)}")
+    if args.method not in METHODS:
+        raise ValueError(f"--method {args.method!r} is unknown; allowed: {', '.join(METHODS)}")
+    if args.solver not in SOLVERS:
+        raise ValueError(f"--solver {args.solver!r} is unknown; allowed: {', '.join(SOLVERS)}")
+    parse_threads(args.threads)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        _validate(args)
+    except ValueError as err:
+        sys.stderr.write(f"error: {err}\n")
         return 2
     from tqdm import tqdm
 
-    specs = [] if args.no_paper else paper_conditions(args.objective)
-    specs += sweep_requests(args.sweep, args.seed, args.objective)
+    opts = {"method": args.method, "objective": args.objective, "solver": args.solver,
+            "starts": args.starts, "finish_time": args.finish_time, "vmax": args.vmax,
+            "threads": args.threads}
+    specs = [] if args.no_paper else paper_conditions()[: args.limit]
+    specs += sweep_requests(args.sweep, args.seed)
     out = Path(args.out)
+    kind = "finish" if args.finish_time is not None else args.objective
     config = {
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
-        "objective": args.objective,
-        "method": args.method,
-        "sweep": args.sweep,
-        "seed": args.seed,
-        "paper": not args.no_paper,
-        "workers": args.workers,
-        "limit_threads": args.limit_threads,
-        "threads_env": {v: os.environ.get(v) for v in _THREAD_VARS if v in os.environ},
-        "cpu_count": os.cpu_count(),
-        "python": platform.python_version(),
-        "machine": platform.platform(),
-        "targets": TARGETS,
+        **opts, "kind": kind, "sweep": args.sweep, "seed": args.seed, "paper": not args.no_paper,
+        "workers": args.workers, "limit_threads": args.limit_threads,
+        "threads_env": {v: os.environ.get(v) for v in (*_THREAD_VARS, "EXCAV_SOLVER_THREADS")
+                        if v in os.environ},
+        "cpu_count": os.cpu_count(), "python": platform.python_version(),
+        "machine": platform.platform(), "targets": TARGETS[kind], "cli_targets": CLI_TARGETS,
         "loadavg_start": list(os.getloadavg()),
     }
+    ref_runs = [reference_solve(Path(args.ref))]
     records: list[dict[str, Any]] = []
     started = time.time()
+    data: dict[str, Any] = {}
 
-    def save(done: bool) -> dict[str, Any]:
-        groups = {g: summarize([r for r in records if r["group"] == g]) for g in ("paper", "sweep")}
+    def save(done: bool) -> None:
+        runs = [r for r in ref_runs if r is not None]
+        ref = float(np.mean(runs)) if runs else None
+        groups = {g: summarize([r for r in records if r["group"] == g], ref)
+                  for g in ("paper", "sweep")}
         config["loadavg_now"] = list(os.getloadavg())
-        data = {"config": config, "complete": done, "elapsed_s": time.time() - started,
-                "summary": groups, "results": records}
+        for r in records:
+            r["x_ref"] = r["solve_time_s"] / ref if ref else None
+        data.update(config=config, complete=done, elapsed_s=time.time() - started,
+                    reference_s=ref, reference_runs_s=ref_runs, summary=groups,
+                    targets={g: targets_met(s, kind) for g, s in groups.items() if s.get("n")},
+                    durations={r["name"]: r["duration"] if is_success(r) else None
+                               for r in records if r["group"] == "paper"},
+                    results=records)
         write_json_atomic(out, data)
-        return groups
 
     bar = tqdm(total=len(specs), desc="planner bench", unit="req", disable=args.no_progress)
 
     def finish(rec: dict[str, Any]) -> None:
         records.append(rec)
-        ok = sum(r["status"] == "success" for r in records)
-        bar.set_postfix_str(f"ok {ok}/{len(records)}, last {1e3 * rec['solve_time_s']:.0f} ms")
+        ok = sum(is_success(r) for r in records)
+        bar.set_postfix_str(f"ok {ok}/{len(records)}, last {rec['solve_time_s']:.2f} s")
         bar.update()
         save(False)
 
     try:
         if args.workers == 1:
             for spec in specs:
-                finish(run_one(spec, args.method))
+                finish(run_one(spec, opts))
         else:
             with ProcessPoolExecutor(args.workers) as pool:
-                futs = [pool.submit(run_one, s, args.method) for s in specs]
+                futs = [pool.submit(run_one, s, opts) for s in specs]
                 for f in as_completed(futs):
                     finish(f.result())
     finally:
         bar.close()
     order = {s["name"]: i for i, s in enumerate(specs)}
     records.sort(key=lambda r: order[r["name"]])
-    summary = save(True)
-    text = table(summary, records)
+    if args.cli:
+        data["cli"] = cli_timings((specs or paper_conditions())[0], opts, args.cli)
+    ref_runs.append(reference_solve(Path(args.ref)))
+    save(True)
+    text = table(data)
     md = out.with_suffix(".md")
     write_text_atomic(md, f"# Planner benchmark\n\n`{config['command']}`\n\n{text}\n")
     print(text)

@@ -13,6 +13,7 @@ import sys
 from planners.compare.cli import add_arguments as add_compare_arguments
 from planners.methods import METHODS, MethodUnavailable, get_method
 from planners.objectives import OBJECTIVES
+from planners.threads import ENV_VAR
 
 EXIT_OK, EXIT_BAD_REQUEST, EXIT_NOT_FOUND = 0, 2, 3
 
@@ -44,7 +45,7 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--start-x", type=float, required=True, help="entry point x (m)")
     plan.add_argument("--kbf", type=_kbf, required=True, help="fill factor range LO,HI")
     plan.add_argument("--objective", required=True, help=f"one of {', '.join(OBJECTIVES)}")
-    plan.add_argument("--method", default="one-stage", help="planning method")
+    plan.add_argument("--method", default="one-stage", help=f"one of {', '.join(METHODS)}")
     plan.add_argument("--vmax", type=float, default=None, help="joint velocity cap (rad/s)")
     plan.add_argument("--finish-time", type=float, default=None, help="fixed total time (s)")
     plan.add_argument("--seed", type=int, default=0)
@@ -52,6 +53,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="one-stage NLP backend: slsqp (default) | ipopt (CasADi, experimental)")
     plan.add_argument("--waypoints", type=int, default=None, help="number of segments n")
     plan.add_argument("--starts", type=int, default=None, help="maximum multi-starts")
+    plan.add_argument("--threads", default=None,
+                      help=f"BLAS/OpenMP threads for the solve (default ${ENV_VAR} or 1; 0: no limit)")
     plan.add_argument("--out", required=True, help="PLAN.json to write")
     plan.add_argument("--plot", default=None, help="draw the plan into this PNG")
     compare = sub.add_parser("compare", help="reproduce the paper's Table I or II")
@@ -61,7 +64,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run_plan(args: argparse.Namespace) -> int:
     from planners.request import PlanRequest
+    from planners.threads import parse_threads, solver_threads
 
+    threads = parse_threads(args.threads)  # a bad value is a bad request, before any solve
     if args.objective not in OBJECTIVES:
         raise ValueError(
             f"--objective {args.objective!r} is unknown; allowed: {', '.join(OBJECTIVES)}"
@@ -77,7 +82,9 @@ def run_plan(args: argparse.Namespace) -> int:
         args.terrain, start_x=args.start_x, kbf=args.kbf, objective=args.objective,
         vmax=args.vmax, finish_time=args.finish_time, seed=args.seed, solver=args.solver, **kw,
     )
-    result = get_method(args.method)(req)
+    planner = get_method(args.method)
+    with solver_threads(threads if threads is not None else 0):
+        result = planner(req)
     result.write_json(args.out)
     if args.plot:
         from planners.plotting import plot_plan

@@ -26,16 +26,18 @@ class MethodUnavailable(ImportError):
 
 @dataclass(frozen=True)
 class Method:
-    """A planning method: its name, the module holding its ``plan``, what it needs."""
+    """A planning method: its name, the module and function that plan, what it needs."""
 
     name: str
     module: str
     summary: str
     requires: tuple[str, ...] = ()
     """Optional packages the module imports (named in the error when one is missing)."""
+    function: str = "plan"
+    """The module's ``plan(request) -> PlanResult`` function."""
 
     def load(self) -> Planner:
-        """The method's ``plan`` function (imports its module on first use)."""
+        """The method's plan function (imports its module on first use)."""
         try:
             module = importlib.import_module(self.module)
         except ModuleNotFoundError as err:
@@ -46,7 +48,7 @@ class Method:
                     f"not installed (pip install {missing})"
                 ) from None
             raise
-        return module.plan
+        return getattr(module, self.function)
 
     def __call__(self, req: PlanRequest, **options: Any) -> PlanResult:
         return self.load()(req, **options)
@@ -56,9 +58,16 @@ METHODS: dict[str, Method] = {
     m.name: m
     for m in (
         Method("one-stage", "planners.one_stage",
-               "waypoints and time intervals optimised together (SLSQP; the paper's method)"),
+               "waypoints and time intervals optimised together (the paper's method)"),
+        Method("one-stage-warm", "planners.one_stage",
+               "one-stage, time objective warm-started by minimum length and a time rescaling "
+               "(SLSQP; a returned warm start is flagged extra.fallback)",
+               function="plan_warm"),
         Method("two-stage", "planners.baselines.two_stage",
                "a feasible path first, then its time-optimal timing (toppra)",
+               requires=("toppra",)),
+        Method("two-stage-length", "planners.two_stage_length",
+               "the one-stage minimum-length path, then its time-optimal timing (toppra)",
                requires=("toppra",)),
         Method("three-phase", "planners.baselines.three_phase",
                "penetrate, drag and curl: grid search for the best classical scoop"),

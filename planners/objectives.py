@@ -9,12 +9,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # numpy is imported where it is used: the command line's --help needs none
+    import numpy as np
 
 
 def joint_length(ev) -> tuple[float, np.ndarray]:
     """The paper's length ``sum_i ||s(t_{i+1}) - s(t_i)||^2`` over the samples (rad^2)."""
+    import numpy as np
+
     d = np.diff(ev.q, axis=0)  # [m-1, 3]
     dx = ev.q_x[1:] - ev.q_x[:-1]  # [m-1, 3, nx]
     return float(np.sum(d * d)), 2.0 * np.einsum("mc,mcx->x", d, dx)
@@ -22,6 +26,8 @@ def joint_length(ev) -> tuple[float, np.ndarray]:
 
 def total_time(ev) -> tuple[float, np.ndarray]:
     """Total duration ``sum(dt)`` (s)."""
+    import numpy as np
+
     g = np.zeros(ev.layout.nx)
     g[ev.layout.dt_slice] = 1.0
     return float(np.sum(ev.dt)), g
@@ -37,9 +43,10 @@ class Objective:
     as one smooth (KS) constraint per joint and sign over ``"all"`` samples, per
     ``"segment"``, or one row per sample (``"none"``): fewer rows make SLSQP faster, but
     one KS over the whole path is too blunt when those limits are active (minimum time).
-    ``warm_start``: solve this (fast) objective first and start from its result;
-    ``rescale_time``: then scale all intervals uniformly until the fastest sample meets
-    its limit (the path, and so every path constraint, is unchanged by that).
+    ``warm_start``: the warm start of method ``one-stage-warm`` only (the default
+    ``one-stage`` never uses it): solve this (fast) objective first and start from its
+    result; ``rescale_time``: then scale all intervals uniformly until the fastest sample
+    meets its limit (the path, and so every path constraint, is unchanged by that).
     """
 
     fn: Callable

@@ -3,9 +3,11 @@
 ``plan(request)`` builds the optimizer's :class:`~planners.problem.Setting`, draws seeded
 stochastic initial trajectories with IK, runs SLSQP (:func:`planners.problem.solve.optimise`,
 exact Jacobians of :class:`~planners.problem.Problem`) on each -- feasibility first, then
-the objective, with the objective's warm start and time rescaling -- re-checks every
-result on the dense uniform resampling (:func:`~planners.problem.dense_check`) and
-returns the best feasible plan.
+the objective from there -- re-checks every result on the dense uniform resampling
+(:func:`~planners.problem.dense_check`) and returns the best feasible plan.
+``plan_warm`` (method ``one-stage-warm``) puts the objective's warm start (minimum length,
+then a uniform time rescaling) in front of the time objective; a start that returns that
+warm start is reported as a fallback (``extra.fallback``), not as the objective's optimum.
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ from planners.result import PlanResult
 from planners.trajectory import spline_sampler
 
 METHOD = "one-stage"
+WARM_METHOD = "one-stage-warm"
+"""The time objective warm-started by the length objective and a time rescaling."""
 
 
 @dataclasses.dataclass
@@ -46,10 +50,13 @@ class Attempt:
     optimizer_ok: bool
     check: DenseCheck
     message: str
+    fallback: bool = False
+    """The result is the warm start, not this objective's own solve (``one-stage-warm``)."""
 
 
 PAPER_DT_INIT = 2.0
-"""The paper's initial trajectories: every interval 2 s (s); the IPOPT time objective's start."""
+"""The paper's initial trajectories: every interval 2 s (s); the time objective's start
+(unless the request sets ``dt_init``; ``one-stage-warm`` keeps the automatic intervals)."""
 
 
 def attempt_ipopt(req: PlanRequest, setting: Setting, x0: np.ndarray) -> Attempt:
@@ -75,8 +82,15 @@ def attempt_ipopt(req: PlanRequest, setting: Setting, x0: np.ndarray) -> Attempt
     return Attempt(x, f, it, ok, chk, msg)
 
 
-def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt:
-    """One optimisation from ``x0`` followed by the dense check (refining once if needed)."""
+def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = False,
+            **kw) -> Attempt:
+    """One SLSQP optimisation from ``x0`` followed by the dense check (refining once if needed).
+
+    ``warm``: first solve the objective's ``warm_start`` objective (length, for time) and,
+    for a free duration, rescale time (method ``one-stage-warm``); when the objective's own
+    solve then fails the dense check, the (feasible) warm start is returned with
+    ``fallback=True``. Without ``warm`` the objective is solved from ``x0`` itself.
+    """
     layout = Layout(req.n_segments)
     checker = check_setting(setting, req)
     # feasibility first (a few iterations), then the objective from that feasible point
@@ -84,14 +98,15 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
     name = req.objective if kw.get("objective") is None else kw["objective"]
     spec = OBJECTIVES[name]
     free_time = req.finish_time is None and not kw.get("fixed_dt")
-    if spec.warm_start is not None:
-        wkw = {**kw, "objective": spec.warm_start}
+    warm_start = spec.warm_start if warm else None
+    if warm_start is not None:
+        wkw = {**kw, "objective": warm_start}
         xw, itw, okw, _ = optimise(req, setting, layout, xf, req.per_segment, trust=False, **wkw)
         it0 += itw
         if okw and _violation_of(setting, layout, req, xw) <= 1e-6:
             xf = xw
-    if spec.rescale_time and free_time:
-        xf = rescale_time(setting, layout, xf, req)
+        if spec.rescale_time and free_time:
+            xf = rescale_time(setting, layout, xf, req)
     # plain SLSQP is fast when it converges; if it leaves the feasible set, redo the
     # objective phase inside the trust region from the same feasible point
     plain = not spec.trust_region
@@ -111,14 +126,16 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, **kw) -> Attempt
         chk2 = _check_x(checker, req, layout, x2)
         if chk2.ok or chk2.max_violation < chk.max_violation:
             x, ok, chk = x2, ok2, chk2
-    if not chk.ok and spec.warm_start is not None:
-        # fall back on the warm start (already feasible, time-rescaled): a valid plan
-        # that is less optimised beats none
+    fallback = False
+    if not chk.ok and warm_start is not None:
+        # fall back on the warm start (already feasible, time-rescaled): a valid plan, but
+        # not this objective's optimum -- flagged, and never counted as the method's success
         chk_w = _check_x(checker, req, layout, xf)
         if chk_w.ok:
-            x, chk, msg = xf, chk_w, f"{msg}; returned the {spec.warm_start}-objective warm start"
+            x, chk, fallback = xf, chk_w, True
+            msg = f"{msg}; returned the {warm_start}-objective warm start"
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
-    return Attempt(x, f, it, ok, chk, msg)
+    return Attempt(x, f, it, ok, chk, msg, fallback)
 
 
 def _violation_of(setting: Setting, layout: Layout, req: PlanRequest, x: np.ndarray) -> float:
@@ -164,17 +181,27 @@ def infeasible_message(attempts: list[Attempt], errors: list[str], kbf=None) -> 
     )
 
 
-def plan(req: PlanRequest) -> PlanResult:
-    """Plan with the one-stage method (multi-start; best feasible result wins)."""
+def plan(req: PlanRequest, warm: bool = False) -> PlanResult:
+    """Plan with the one-stage method (multi-start; best feasible result wins).
+
+    The time objective starts from the paper's initial trajectories (every interval
+    :data:`PAPER_DT_INIT` unless ``req.dt_init`` is set) and optimises waypoints and
+    intervals together, with no length stage. ``warm`` (method ``one-stage-warm``, SLSQP
+    only): warm-start it with the length objective and a time rescaling, from automatic
+    intervals; a start that returns that warm start is a fallback (``extra.fallback``).
+    """
     t0 = time.perf_counter()
+    method = WARM_METHOD if warm else METHOD
+    ipopt = req.solver == "ipopt"
+    if warm and ipopt:
+        raise ValueError(f"method {WARM_METHOD!r} has no ipopt backend; use --solver slsqp")
     setting = make_setting(req)
     layout = Layout(req.n_segments)
     rng = np.random.default_rng(req.seed)
     attempts: list[Attempt] = []
     errors: list[str] = []
-    ipopt = req.solver == "ipopt"
     dt_init = req.dt_init
-    if ipopt and dt_init is None and req.objective == "time":
+    if not warm and dt_init is None and req.objective == "time":
         dt_init = PAPER_DT_INIT
     for _ in range(req.n_starts):
         try:
@@ -182,25 +209,36 @@ def plan(req: PlanRequest) -> PlanResult:
         except ValueError as err:
             errors.append(str(err))
             continue
-        attempts.append(attempt_ipopt(req, setting, x0) if ipopt else attempt(req, setting, x0))
+        attempts.append(attempt_ipopt(req, setting, x0) if ipopt
+                        else attempt(req, setting, x0, warm=warm))
         if sum(a.check.ok for a in attempts) >= req.min_feasible:
             break
     total_it = sum(a.iterations for a in attempts)
     feasible = [a for a in attempts if a.check.ok]
     elapsed = time.perf_counter() - t0
-    extra = {"starts": len(attempts), "feasible_starts": len(feasible)}
+    extra = {"starts": len(attempts), "feasible_starts": len(feasible), "solver": req.solver,
+             "dt_init": dt_init, "warm_start": OBJECTIVES[req.objective].warm_start if warm else None,
+             "fallback_starts": sum(a.fallback for a in attempts), "fallback": False}
     if ipopt:
-        extra["solver"] = "ipopt"
         extra["unconverged_starts"] = sum(not a.optimizer_ok for a in attempts)
     if feasible:
         best = min(feasible, key=lambda a: a.objective)
         status, msg = "success", f"feasible plan found ({len(feasible)}/{len(attempts)} starts)"
+        if best.fallback:
+            extra["fallback"] = True
+            msg += (f"; fallback: the plan is the {extra['warm_start']}-objective warm start, "
+                    f"not a {req.objective}-objective optimum ({best.message})")
     else:
         best = min(attempts, key=lambda a: a.check.max_violation) if attempts else None
         status, msg = "infeasible", infeasible_message(attempts, errors, req.kbf)
     if best is None:
-        return no_trajectory(req, METHOD, status, msg, elapsed, extra)
+        return no_trajectory(req, method, status, msg, elapsed, extra)
     q, dt = layout.split(best.x)
     spline, sampler = spline_sampler(setting.swing, req.robot, q, dt)
-    return result_from(req, setting, METHOD, status, msg, sampler, spline.duration,
+    return result_from(req, setting, method, status, msg, sampler, spline.duration,
                        spline.knots, q, elapsed, total_it, extra)
+
+
+def plan_warm(req: PlanRequest) -> PlanResult:
+    """Method ``one-stage-warm``: :func:`plan` with the length warm start (SLSQP)."""
+    return plan(req, warm=True)

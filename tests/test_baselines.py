@@ -195,11 +195,67 @@ def test_two_stage_plan_passes_the_dense_check():
     assert res.method == "two-stage" and len(res.samples["t"]) >= 200
 
 
+def test_two_stage_length_retimes_the_one_stage_minimum_length_path():
+    import dataclasses
+
+    from planners import two_stage_length
+    from planners.methods import get_method
+    from planners.one_stage import plan as one_stage_plan
+
+    req = _req(0.6, 0.0, 1.0, objective="time", dt_init=2.0, n_starts=1, seed=0)
+    res = get_method("two-stage-length")(req)
+    assert res.status == "success", res.message
+    assert res.method == "two-stage-length" and res.max_violation <= LIMIT_RTOL
+    assert res.extra["path_objective"] == "length" and res.extra["fallback"] is False
+    assert res.kbf >= req.kbf[0] - 1e-6 and res.kbf <= req.kbf[1] + 1e-6  # the same K_bf band
+    # the path is the one-stage minimum-length path from the same initial trajectory ...
+    path = one_stage_plan(dataclasses.replace(req, objective="length"))
+    assert path.status == "success"
+    np.testing.assert_allclose(res.knots_q, path.knots_q, atol=1e-9)
+    assert res.extra["stage1_duration"] == pytest.approx(path.duration, rel=1e-9)
+    # ... retimed time-optimally (faster than the length plan's own timing)
+    assert res.duration < path.duration
+    with pytest.raises(ValueError, match="finish_time"):
+        two_stage_length.plan(dataclasses.replace(req, finish_time=8.0))
+
+
+def _fake_result(fallback: bool, duration: float = 3.0):
+    from planners.result import PlanResult
+
+    return PlanResult(status="success", message="fake", method="fake", objective="time",
+                      request={}, bucket={}, urdf="", knots_t=np.zeros(0), knots_q=np.zeros((0, 6)),
+                      duration=duration, max_violation=0.0,
+                      extra={"starts": 1, "feasible_starts": 1, "fallback": fallback,
+                             "fallback_starts": int(fallback)})
+
+
+def test_compare_counts_fallbacks_apart_never_as_successes(monkeypatch, tmp_path):
+    from planners.compare import CompareConfig, parse_condition, run_condition, summarise
+    from planners.compare import run as run_mod
+    from planners.compare.markdown import markdown
+
+    fake = {"two-stage": lambda req: _fake_result(False, 7.0),
+            "one-stage": lambda req: _fake_result(req.seed % 2 == 0)}  # seeds 0, 2: fallbacks
+    monkeypatch.setattr(run_mod, "get_method", lambda name: fake[name])
+    cfg = CompareConfig(table=2, starts=3)
+    cond = parse_condition("0.6,0,1")
+    out = run_condition(cfg.to_dict(), {"x": cond.x, "z": cond.z, "kbf": cond.kbf}, str(tmp_path))
+    one, two = out["methods"]["one-stage"], out["methods"]["two-stage"]
+    assert (one["successes"], one["fallbacks"], one["n_success"]) == (1, 2, 1)
+    assert one["durations"] == [None, 3.0, None] and one["success_rate"] == pytest.approx(1 / 3)
+    assert [r["fallback"] for r in one["runs"]] == [True, False, True]
+    assert (two["successes"], two["fallbacks"]) == (3, 0)
+    summary = summarise(2, [out])
+    assert summary["fallbacks"] == {"two-stage": 0, "one-stage": 2}
+    text = markdown(2, cfg, [out], summary)
+    assert "1/3 (+2 fallback)" in text and "Fallbacks" in text
+
+
 def test_baselines_are_registered_and_run_from_the_command_line(tmp_path):
     from planners.cli import main
     from planners.methods import METHODS
 
-    assert {"one-stage", "three-phase", "two-stage"} <= set(METHODS)
+    assert {"one-stage", "three-phase", "two-stage", "two-stage-length"} <= set(METHODS)
     out = tmp_path / "tp.json"
     rc = main(["plan", "--method", "three-phase", "--terrain", "flat:0", "--start-x", "0.8",
                "--kbf", "2,2.25", "--objective", "length", "--out", str(out)])
@@ -274,7 +330,8 @@ def test_compare_table2_and_resume(tmp_path):
     d = compare(cfg, tmp_path, [cond], workers=1, progress=False)
     m = d["conditions"][0]["methods"]
     for name in ("two-stage", "one-stage"):
-        assert {"min", "mean", "std", "n_success", "success_rate", "runs"} <= set(m[name])
+        assert {"min", "mean", "std", "n_success", "success_rate", "runs", "successes",
+                "fallbacks", "durations"} <= set(m[name])
         assert m[name]["runs"][0]["status"] in STATUSES
         assert m[name]["runs"][0]["seed"] == 0
     assert m["two-stage"]["n_success"] == 1

@@ -265,6 +265,48 @@ def test_length_objective_gives_the_shorter_joint_path(solved, time_plan):
     assert res_len.joint_length <= res_time.joint_length * (1 + 1e-3)
 
 
+def test_time_objective_starts_from_the_papers_trajectories_without_warm_start(time_plan):
+    from planners.one_stage import PAPER_DT_INIT
+
+    _, res = time_plan
+    ex = res.extra
+    assert res.method == "one-stage"
+    assert ex["warm_start"] is None and ex["dt_init"] == PAPER_DT_INIT
+    assert ex["fallback"] is False and ex["fallback_starts"] == 0
+    assert "fallback" not in res.message
+
+
+def test_warm_method_records_its_warm_start_and_flags_a_fallback(monkeypatch):
+    import planners.one_stage as one_stage
+    from planners.methods import get_method
+
+    real = one_stage.optimise
+
+    def failing_time_phase(req, setting, layout, x0, per_segment, objective=None, **kw):
+        if objective is None and req.objective == "time":  # the time objective's own solve
+            x = np.array(x0, dtype=float)
+            x[layout.dt_slice] = req.dt_bounds[0]  # far too fast: fails the dense check
+            return x, 1, False, "forced failure"
+        return real(req, setting, layout, x0, per_segment, objective=objective, **kw)
+
+    monkeypatch.setattr(one_stage, "optimise", failing_time_phase)
+    req = paper_request(*FAST[0], objective="time", n_starts=1)
+    res = get_method("one-stage-warm")(req)
+    assert res.method == "one-stage-warm" and res.status == "success", res.message
+    ex = res.extra
+    assert ex["warm_start"] == "length" and ex["fallback"] is True and ex["fallback_starts"] == 1
+    assert "fallback" in res.message and "length-objective warm start" in res.message
+    assert res.to_dict()["extra"]["fallback"] is True
+    assert res.max_violation <= LIMIT_RTOL  # a valid plan, just not the time optimum
+
+
+def test_warm_method_has_no_ipopt_backend():
+    from planners.one_stage import plan_warm
+
+    with pytest.raises(ValueError, match="no ipopt backend"):
+        plan_warm(paper_request(*FAST[0], objective="time", solver="ipopt"))
+
+
 def test_finish_time_is_met():
     req = paper_request(*FAST[0], finish_time=8.0)
     res = plan(req)

@@ -135,10 +135,15 @@ def test_infeasible_request_exits_3_and_writes_the_reason(tmp_path):
 def test_method_registry_is_one_lazy_table():
     from planners.methods import METHODS, get_method
 
-    assert list(METHODS) == ["one-stage", "two-stage", "three-phase"]
+    assert list(METHODS) == ["one-stage", "one-stage-warm", "two-stage", "two-stage-length",
+                             "three-phase"]
     assert METHODS["two-stage"].requires == ("toppra",)
+    assert METHODS["two-stage-length"].requires == ("toppra",)
     assert get_method("three-phase").__module__ == "planners.baselines.three_phase"
-    with pytest.raises(ValueError, match="unknown; allowed: one-stage, three-phase, two-stage"):
+    assert get_method("one-stage-warm").__name__ == "plan_warm"
+    assert get_method("two-stage-length").__module__ == "planners.two_stage_length"
+    with pytest.raises(ValueError, match="unknown; allowed: one-stage, one-stage-warm, three-phase, "
+                                         "two-stage, two-stage-length"):
         get_method("four-phase")
 
 
@@ -157,6 +162,23 @@ def test_missing_optional_dependency_names_method_and_package(monkeypatch, tmp_p
     assert get_method("one-stage").__module__ == "planners.one_stage"  # the others still load
 
 
+@pytest.mark.parametrize("args,word", [
+    (["--threads", "many"], "threads"),
+    (["--method", "one-stage-warm", "--solver", "ipopt", "--objective", "time"], "ipopt"),
+])
+def test_bad_threads_or_method_solver_pair_exits_2_with_one_line(tmp_path, capsys, args, word):
+    from planners.cli import main
+
+    argv = list(GOOD)
+    for opt, val in zip(args[::2], args[1::2], strict=True):
+        argv = argv[: argv.index(opt)] + argv[argv.index(opt) + 2 :] if opt in argv else argv
+        argv += [opt, val]
+    rc = main(["plan", *argv, "--out", str(tmp_path / "p.json")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and word in err, err
+    assert not (tmp_path / "p.json").exists()
+
+
 def test_help_imports_no_planner_machinery():
     code = (
         "import sys, planners.cli as c; c.build_parser().format_help(); "
@@ -166,8 +188,9 @@ def test_help_imports_no_planner_machinery():
                        timeout=120)
     assert p.returncode == 0, p.stderr
     loaded = set(p.stdout.split())
-    heavy = {"scipy", "toppra", "matplotlib", "excav_gym", "planners.one_stage",
-             "planners.problem", "planners.baselines", "planners.compare.run"}
+    heavy = {"numpy", "scipy", "toppra", "matplotlib", "threadpoolctl", "excav_gym",
+             "planners.one_stage", "planners.problem", "planners.baselines",
+             "planners.compare.run"}
     assert not heavy & loaded, heavy & loaded
 
 

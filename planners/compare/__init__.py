@@ -13,7 +13,8 @@
   initial trajectory for both methods), two-stage against one-stage, time objective;
 
 and the success rate of every method. Every plan is judged by the same dense check
-(:mod:`planners.problem.check`). Outputs under ``DIR`` (all written atomically)::
+(:mod:`planners.problem.check`); a plan that is not the method's own result (a returned
+warm start, ``extra.fallback``) is counted under ``fallbacks``, never as a success. Outputs under ``DIR`` (all written atomically)::
 
     tableN/<condition>.json          one per condition, written as soon as it finishes
     tableN/plans/<condition>/<method>.json   the best plan of each method (DESIGN JSON)

@@ -56,6 +56,8 @@ def summarise(table: int, results: list[dict[str, Any]]) -> dict[str, Any]:
         vals = [r["methods"][name].get("success_rate", 0.0) for r in results]
         rates[name] = float(np.mean(vals)) if vals else None
     summary["success_rate"] = rates
+    summary["fallbacks"] = {name: int(sum(r["methods"][name].get("fallbacks", 0) for r in results))
+                            for name in (base, "one-stage")}
     checks = {}
     for k, limit in TARGETS[table].items():
         v = summary.get(k)

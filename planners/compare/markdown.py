@@ -61,7 +61,7 @@ def markdown(table: int, cfg: CompareConfig, results: list[dict[str, Any]], summ
             lines.append(
                 f"| ({c.x:g}, {c.z:g}) | {c.kbf:g} | {trip(p[base])} | **{trip(p['one-stage'])}** "
                 f"| {trip(m[base])} | **{trip(m['one-stage'])}** "
-                f"| {m[base]['n_success']}/{cfg.starts} | {m['one-stage']['n_success']}/{cfg.starts} |"
+                f"| {_successes(m[base], cfg.starts)} | {_successes(m['one-stage'], cfg.starts)} |"
             )
     lines += ["", "## Summary (mean over conditions of the ratio one-stage / baseline)", "",
               "| quantity | paper | ours | target | met |", "|---|---|---|---|---|"]
@@ -74,8 +74,20 @@ def markdown(table: int, cfg: CompareConfig, results: list[dict[str, Any]], summ
     chk = summary["targets"].get("success_rate", {"target": "-", "met": None})
     lines.append(f"| success rate (1-stage, {base}) | - | {_fmt(sr['one-stage'], 2)}, "
                  f"{_fmt(sr[base], 2)} | {chk['target']} | {_fmt(chk['met'])} |")
+    fb = summary.get("fallbacks", {})
+    if any(fb.values()):
+        lines += ["", "Fallbacks (valid plans that are not the method's own optimum, e.g. a "
+                  "returned warm start; not counted as successes): "
+                  + ", ".join(f"{k} {v}" for k, v in fb.items()) + "."]
     lines += ["", f"Conditions run: {summary['conditions']} of 12.", ""]
     return "\n".join(lines)
+
+
+def _successes(m: dict[str, Any], starts: int) -> str:
+    """``k/n``, with the fallbacks (valid plans that are not the method's own) beside it."""
+    text = f"{m['n_success']}/{starts}"
+    f = m.get("fallbacks", 0)
+    return f"{text} (+{f} fallback)" if f else text
 
 
 def _dense() -> int:

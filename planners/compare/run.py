@@ -33,6 +33,7 @@ from planners.compare.markdown import markdown, write_markdown_atomic
 from planners.methods import get_method
 from planners.request import PlanRequest
 from planners.result import PlanResult, write_json_atomic
+from planners.threads import solver_threads
 
 
 def _request(cfg: CompareConfig, cond: Condition, **kw: Any) -> PlanRequest:
@@ -65,6 +66,7 @@ def _summary(res: PlanResult | None, error: str | None, seed: int | None = None)
         }
         if res.extra:
             out["extra"] = _jsonable(res.extra)
+        out["fallback"] = bool(res.extra.get("fallback", False))
     if seed is not None:
         out["seed"] = seed
     return out
@@ -80,6 +82,17 @@ def _jsonable(obj: Any) -> Any:
     return obj
 
 
+def is_success(run: dict[str, Any]) -> bool:
+    """A run counts as its method's success: a plan passing the dense check that is the
+    method's own result (a fallback is counted apart, never as a success)."""
+    return run["status"] == "success" and not run.get("fallback", False)
+
+
+def is_fallback(run: dict[str, Any]) -> bool:
+    """A valid plan that is not the method's own result (``extra.fallback``)."""
+    return run["status"] == "success" and bool(run.get("fallback", False))
+
+
 def _stats(values: list[float]) -> dict[str, float | None]:
     if not values:
         return {"min": None, "mean": None, "std": None}
@@ -89,8 +102,11 @@ def _stats(values: list[float]) -> dict[str, float | None]:
 
 def run_condition(cfg_dict: dict[str, Any], cond_dict: dict[str, Any], out_dir: str) -> dict[str, Any]:
     """Run both methods on one condition and write its JSON (and best plans) atomically."""
-    cfg = CompareConfig(**cfg_dict)
-    cond = Condition(**cond_dict)
+    with solver_threads():  # one BLAS thread per solving process (EXCAV_SOLVER_THREADS)
+        return _run_condition(CompareConfig(**cfg_dict), Condition(**cond_dict), out_dir)
+
+
+def _run_condition(cfg: CompareConfig, cond: Condition, out_dir: str) -> dict[str, Any]:
     t0 = time.perf_counter()
     folder = Path(out_dir) / f"table{cfg.table}"
     plans = folder / "plans" / cond.name
@@ -102,8 +118,10 @@ def run_condition(cfg_dict: dict[str, Any], cond_dict: dict[str, Any], out_dir: 
         grid = GRIDS[cfg.three_phase_grid]
         req = _request(cfg, cond)
         res, err = _run(lambda: get_method("three-phase")(req, grid=grid))
-        methods["three-phase"] = _summary(res, err)
-        methods["three-phase"]["success_rate"] = float(res is not None and res.success)
+        s = _summary(res, err)
+        s.update(successes=int(is_success(s)), fallbacks=int(is_fallback(s)),
+                 success_rate=float(is_success(s)))
+        methods["three-phase"] = s
         if res is not None and res.success:
             best["three-phase"] = res
         req = _request(cfg, cond, n_starts=cfg.starts, min_feasible=cfg.starts, seed=cfg.seed)
@@ -111,12 +129,13 @@ def run_condition(cfg_dict: dict[str, Any], cond_dict: dict[str, Any], out_dir: 
         s = _summary(res, err)
         ex = (res.extra if res is not None else {}) or {}
         n, k = ex.get("starts", cfg.starts), ex.get("feasible_starts", int(res is not None and res.success))
-        s["success_rate"] = float(k) / max(int(n), 1)
+        f = int(ex.get("fallback_starts", 0))
+        s.update(successes=int(k) - f, fallbacks=f, success_rate=float(int(k) - f) / max(int(n), 1))
         methods["one-stage"] = s
         if res is not None and res.success:
             best["one-stage"] = res
         for m in methods.values():
-            m["value"] = m.get("joint_length") if m["status"] == "success" else None
+            m["value"] = m.get("joint_length") if is_success(m) else None
     else:
         fns = {name: get_method(name) for name in (BASELINE[2], "one-stage")}
         for name, fn in fns.items():
@@ -125,14 +144,16 @@ def run_condition(cfg_dict: dict[str, Any], cond_dict: dict[str, Any], out_dir: 
                 seed = cfg.seed + k
                 req = _request(cfg, cond, n_starts=1, min_feasible=1, dt_init=2.0, seed=seed)
                 res, err = _run(lambda fn=fn, req=req: fn(req))
-                runs.append(_summary(res, err, seed))
-                if res is not None and res.success and (
-                    name not in best or res.duration < best[name].duration
-                ):
+                run = _summary(res, err, seed)
+                runs.append(run)
+                if is_success(run) and (name not in best or res.duration < best[name].duration):
                     best[name] = res
-            times = [r["duration"] for r in runs if r["status"] == "success"]
+            durations = [r["duration"] if is_success(r) else None for r in runs]
+            times = [d for d in durations if d is not None]
             methods[name] = {
-                "runs": runs, **_stats(times), "n_success": len(times),
+                "runs": runs, **_stats(times), "durations": durations,
+                "n_success": len(times), "successes": len(times),
+                "fallbacks": sum(is_fallback(r) for r in runs),
                 "success_rate": len(times) / cfg.starts,
                 "solve_time_s": float(sum(r.get("solve_time_s", 0.0) for r in runs)),
             }

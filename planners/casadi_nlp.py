@@ -191,6 +191,7 @@ class _Params:
 
 
 # --------------------------------------------------------------------------- the solver
+
 @dataclass(frozen=True)
 class Key:
     """What fixes the structure of one compiled NLP (the cache key)."""
@@ -256,6 +257,22 @@ class _BestFeasible(ca.Callback):
         if v <= self.tol and f < self.f:
             self.x, self.f = np.asarray(arg[0]).ravel().copy(), f
         return [0]
+
+
+def _ipopt_options(key: Key) -> dict:
+    """IPOPT's options for a problem shape."""
+    return {
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": key.max_iter,
+        "ipopt.tol": 1e-6,
+        "ipopt.constr_viol_tol": 1e-7,
+        "ipopt.acceptable_tol": 1e-4,
+        "ipopt.acceptable_iter": 5,
+        "ipopt.hessian_approximation": key.hessian,
+        "ipopt.mu_strategy": "adaptive",
+        "ipopt.linear_solver": "mumps",
+    }
 
 
 class CasadiNLP:
@@ -352,25 +369,12 @@ class CasadiNLP:
         self.lbg = np.concatenate(lbg).astype(float)
         self.ubg = np.concatenate(ubg).astype(float)
         self._group_sizes = [e.numel() for e in g]
-        opts = {
-            "ipopt.print_level": 0,
-            "print_time": 0,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": key.max_iter,
-            "ipopt.tol": 1e-6,
-            "ipopt.constr_viol_tol": 1e-7,
-            "ipopt.acceptable_tol": 1e-4,
-            "ipopt.acceptable_iter": 5,
-            "ipopt.hessian_approximation": key.hessian,
-            "ipopt.mu_strategy": "adaptive",
-            "ipopt.linear_solver": "mumps",
-        }
-        opts.update(dict(key.options))
         ng = int(sum(self._group_sizes))
         self._best = _BestFeasible(nx, ng)
-        opts["iteration_callback"] = self._best
+        opts = {**_ipopt_options(key), "iteration_callback": self._best, "print_time": 0}
+        opts.update(dict(key.options))
         self.solver = ca.nlpsol("one_stage", "ipopt", {"x": x, "p": par, "f": f,
-                                                        "g": ca.vertcat(*g)}, opts)
+                                                           "g": ca.vertcat(*g)}, opts)
         self.kbf_fn = ca.Function("kbf", [x, par], [kbf])
 
     def parameters(self, setting: Setting, finish_time: float | None) -> np.ndarray:

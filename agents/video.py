@@ -105,3 +105,38 @@ def write_videos(model, kinds, seed: int, out_dir: Path, env_cfg=None, expert_cf
         env.close()
         out.append(write_mp4(Path(out_dir) / f"{kind}.mp4", side_by_side(policy, planner)))
     return out
+
+
+def write_gif(path: Path, kind: str = "slope", seed: int = 0, every: int = 2,
+              scale: int = 1, fps: int = FPS) -> Path:
+    """A GIF of one planner-expert dig on terrain ``kind`` (every ``every``-th frame, each
+    frame shrunk by ``scale``), for the README. Needs Pillow (through imageio)."""
+    import imageio.v2 as imageio
+
+    from agents.expert import PlannerExpert
+    from excav_gym.fileio import atomic_write
+
+    env = render_env(kind)
+    frames, _ = episode_frames(PlannerExpert(env), env, seed)
+    env.close()
+    small = [f[::scale, ::scale] for f in frames[::every]]
+    atomic_write(Path(path), lambda f: imageio.mimwrite(f, small, format="GIF",
+                                                        duration=every / fps, loop=0))
+    return Path(path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m agents.video --gif PATH [--kind K] [--seed S]``: the README's dig GIF."""
+    import argparse
+
+    p = argparse.ArgumentParser(prog="python -m agents.video", description=main.__doc__)
+    p.add_argument("--gif", required=True, help="GIF file to write")
+    p.add_argument("--kind", default="slope", help="terrain kind: flat | slope | random")
+    p.add_argument("--seed", type=int, default=0, help="task seed")
+    args = p.parse_args(argv)
+    print(write_gif(Path(args.gif), args.kind, args.seed))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

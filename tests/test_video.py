@@ -91,3 +91,15 @@ def test_evaluate_video_writes_an_mp4_per_terrain_kind(tmp_path, capsys):
     n_planner = eps["planner"][0]["steps"] + 1
     assert len(flat) == max(n_policy, n_planner), (len(flat), n_policy, n_planner, steps)
     assert "videos:" in capsys.readouterr().out
+
+
+def test_readme_gif_is_a_planner_dig(tmp_path) -> None:
+    import imageio.v2 as imageio
+
+    from agents.video import write_gif
+
+    path = write_gif(tmp_path / "dig.gif", kind="flat", seed=1, every=4)
+    frames = imageio.mimread(path)
+    assert len(frames) >= 5
+    assert frames[0].shape[:2] == (240, 320)
+    assert any(not np.array_equal(frames[0], f) for f in frames[1:])  # the arm moves

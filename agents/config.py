@@ -21,9 +21,16 @@ from typing import Any
 
 from excav_gym.config_loader import from_dict, merge, to_dict
 from excav_gym.envs.config import TERRAIN_KINDS, EnvConfig
+from excav_gym.terrain_shapes import HELDOUT_SHAPES, TRAIN_FAMILIES, WIDE
+
+WIDE_ONLY = tuple(k for k in WIDE if k not in TERRAIN_KINDS)
 from excav_gym.validate import distinct_subset, finite, int_min, interval, nonneg, one_of, positive
 
 from_mapping = from_dict
+
+EVAL_TERRAINS: tuple[str, ...] = (*TERRAIN_KINDS, *WIDE_ONLY, *HELDOUT_SHAPES)
+"""What ``eval.terrains`` may list: the default kinds, the ``wide`` family's extra kinds
+and the held-out shapes (:mod:`excav_gym.terrain_shapes`)."""
 """The config loader under its historical name (:func:`excav_gym.config_loader.from_dict`)."""
 
 
@@ -129,7 +136,7 @@ class EvalConfig:
     def __post_init__(self) -> None:
         int_min("eval.episodes", self.episodes, 1)
         int_min("eval.seed", self.seed, 0)
-        distinct_subset("eval.terrains", self.terrains, TERRAIN_KINDS)
+        distinct_subset("eval.terrains", self.terrains, EVAL_TERRAINS)
         int_min("eval.every", self.every, 0)
         int_min("eval.curve_episodes", self.curve_episodes, 1)
         int_min("eval.plot_paths", self.plot_paths, 0)
@@ -217,6 +224,9 @@ class TrainConfig:
     terrain kinds the agent trains on; ``checkpoint_every``: env steps between
     checkpoints; ``residual_scale``: the residual mode's correction bound;
     ``td3_noise``: TD3's Gaussian exploration noise (std in scaled action units);
+    ``train_terrains`` may instead be ``[wide]`` alone, the wider family of
+    :mod:`excav_gym.terrain_shapes` (``eval.terrains`` may also list its ``waves`` and the
+    held-out shapes ``mound``, ``trench``, ``step``, ``bumps``, ``tilt``, ``steep``);
     ``cost_penalty``: the training reward is the env reward minus this times the step's
     rule cost (the rules as a Lagrangian penalty with a fixed multiplier; 0: off);
     ``algo_kwargs``: SB3 constructor overrides; ``expert``: the planner expert (demos,
@@ -253,7 +263,10 @@ class TrainConfig:
         int_min("timesteps", self.timesteps, 1, "a positive number of env steps")
         int_min("n_envs", self.n_envs, 1)
         int_min("seed", self.seed, 0)
-        distinct_subset("train_terrains", self.train_terrains, TERRAIN_KINDS)
+        distinct_subset("train_terrains", self.train_terrains, (*TERRAIN_KINDS, *TRAIN_FAMILIES))
+        if len(self.train_terrains) > 1 and set(self.train_terrains) & set(TRAIN_FAMILIES):
+            raise ValueError(f"train_terrains={list(self.train_terrains)!r} is invalid: a family "
+                             f"({', '.join(TRAIN_FAMILIES)}) is given on its own")
         int_min("checkpoint_every", self.checkpoint_every, 1)
         interval("residual_scale", self.residual_scale, 0.0, 2.0, lo_open=True)
         interval("td3_noise", self.td3_noise, 0.0, 1.0)
@@ -269,7 +282,9 @@ class TrainConfig:
     @property
     def held_out(self) -> tuple[str, ...]:
         """Evaluation kinds the agent does not train on."""
-        return tuple(k for k in self.eval.terrains if k not in self.train_terrains)
+        from agents.envs import is_held_out
+
+        return tuple(k for k in self.eval.terrains if is_held_out(k, self.train_terrains))
 
 
 # --------------------------------------------------------------------- YAML

@@ -17,8 +17,16 @@ import gymnasium as gym
 import excav_gym  # noqa: F401  (registers the ids)
 from agents.config import ExpertConfig
 from excav_gym.envs.config import TERRAIN_KINDS, EnvConfig
+from excav_gym.terrain_shapes import FAMILIES, WIDE
 
 ENV_ID = "ExcavGym/UR5Dig-v0"
+
+
+def is_held_out(kind: str, train_kinds) -> bool:
+    """Whether evaluation kind ``kind`` is outside what ``train_kinds`` draws (a kind of the
+    ``wide`` family counts as trained on when training drew ``wide``)."""
+    train = tuple(train_kinds)
+    return kind not in train and not ("wide" in train and kind in WIDE)
 
 
 def terrain_kwargs(kinds, env: EnvConfig | None = None) -> dict:
@@ -26,10 +34,12 @@ def terrain_kwargs(kinds, env: EnvConfig | None = None) -> dict:
     environment ``env`` (its ``horizon`` the episode length) or the registered one."""
     kinds = tuple(kinds)
     bad = [k for k in kinds if k not in TERRAIN_KINDS]
+    if len(kinds) == 1 and kinds[0] in FAMILIES:  # a family or held-out shape, on its own
+        bad = []
     if bad or not kinds:
         raise ValueError(
             f"terrain kinds {list(kinds)!r} are invalid; allowed: a non-empty subset of "
-            f"{', '.join(TERRAIN_KINDS)}"
+            f"{', '.join(TERRAIN_KINDS)}, or one of {', '.join(FAMILIES)} on its own"
         )
     weights = tuple(1.0 if k in kinds else 0.0 for k in TERRAIN_KINDS)
     if env is None:

@@ -17,6 +17,7 @@ the expert's).
 Command line::
 
     python -m agents.evaluate --run RUN_DIR [--episodes N] [--terrains flat,slope,random]
+                              [--heldout-shapes]   (+ mound, trench, step, bumps, tilt, steep)
     python -m agents.evaluate --model FILE.zip --algo sac [--residual] [--out DIR]
 """
 
@@ -31,7 +32,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from agents.envs import is_held_out
 from agents.rollout import rollout
+from excav_gym.terrain_shapes import HELDOUT_SHAPES
 
 RULES = tuple(f"rule{k}" for k in range(1, 9))
 
@@ -216,7 +219,10 @@ def evaluate_agents(agents: dict, kinds, episodes: int, seed: int, train_kinds,
                 bar.update(1)
             env.close()
             eps[name] += kind_eps
-            rows.append(summarise(kind_eps, name, kind, kind not in train_kinds))
+            rows.append(summarise(kind_eps, name, kind, is_held_out(kind, train_kinds)))
+        shape_eps = [e for e in eps[name] if e["terrain"] in HELDOUT_SHAPES]
+        if shape_eps and len(shape_eps) < len(eps[name]):  # the held-out shapes together
+            rows.append(summarise(shape_eps, name, "held-out shapes", True))
         rows.append(summarise(eps[name], name, "all", False))
     bar.close()
     return {"rows": rows, "episodes": eps, "records": records}
@@ -350,6 +356,9 @@ def main(argv=None) -> int:
     p.add_argument("--residual", action="store_true", help="--model acts in the residual wrapper")
     p.add_argument("--episodes", type=int, default=None, help="tasks per terrain kind")
     p.add_argument("--terrains", default=None, help="comma-separated kinds (flat,slope,random)")
+    p.add_argument("--heldout-shapes", action="store_true",
+                   help="also evaluate on the held-out shapes (" + ", ".join(HELDOUT_SHAPES)
+                        + "; excav_gym.terrain_shapes), with a 'held-out shapes' row")
     p.add_argument("--seed", type=int, default=100_000, help="first task seed (--model)")
     p.add_argument("--out", type=Path, default=None, help="output folder")
     p.add_argument("--video", action="store_true",
@@ -358,6 +367,14 @@ def main(argv=None) -> int:
     a = p.parse_args(argv)
     try:
         kinds = tuple(a.terrains.split(",")) if a.terrains else None
+        if a.heldout_shapes:
+            base = kinds or (None if a.run is not None else ("flat", "slope", "random"))
+            if base is None:
+                from agents.config import load
+
+                base = load(a.run / "config.yaml").eval.terrains if (
+                    a.run / "config.yaml").is_file() else ()
+            kinds = (*base, *(k for k in HELDOUT_SHAPES if k not in base))
         if kinds:
             from agents.envs import terrain_kwargs
 

@@ -306,6 +306,14 @@ def parse_spec(spec: str) -> Heightmap:
             return GENERATORS[kind](*args)
         except ValueError as err:
             raise ValueError(f"terrain spec {text!r}: {err}; {_ALLOWED}") from None
+    from excav_gym.terrain_shapes import SHAPE_FORMS, SHAPE_SPECS, parse_shape_spec
+
+    if kind in SHAPE_SPECS:  # the shapes of excav_gym.terrain_shapes (mound:H:R, ...)
+        try:
+            return parse_shape_spec(kind, rest.split(":") if rest else [])
+        except ValueError as err:
+            raise ValueError(f"terrain spec {text!r}: {err}; shape forms: "
+                             + ", ".join(SHAPE_FORMS)) from None
     path = Path(text)
     if path.suffix.lower() == ".npz" or path.exists():
         try:

@@ -32,6 +32,8 @@ from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 from excav_gym.soil import SoilParams
 from excav_gym.terrain import GridSpec, Heightmap, flat, parse_spec, slope, smooth_random
+from excav_gym.terrain_shapes import FAMILIES
+from excav_gym.terrain_shapes import draw as draw_family
 
 TERMINATION_REASONS = (
     "",
@@ -61,14 +63,16 @@ class Episode:
 
 def parse_terrain(terrain) -> tuple[str, Heightmap | None]:
     """``terrain`` argument -> (mode, fixed map): ``None``/"mixed" -> weighted kinds;
-    "flat"/"slope"/"random" -> that kind with random parameters; a spec (``flat:Z``,
+    "flat"/"slope"/"random" -> that kind with random parameters; a family of
+    :mod:`excav_gym.terrain_shapes` ("wide", "heldout") or one held-out shape ("mound",
+    "trench", "step", "bumps", "tilt", "steep") -> drawn from it; a spec (``flat:Z``,
     ``slope:Z:DEG``, ``random:SEED``), a ``.npz`` path or a :class:`Heightmap` -> fixed."""
     if terrain is None or terrain == "mixed":
         return "mixed", None
     if isinstance(terrain, Heightmap):
         return "fixed", terrain
     if isinstance(terrain, str | os.PathLike):
-        if str(terrain) in TERRAIN_KINDS:
+        if str(terrain) in TERRAIN_KINDS or str(terrain) in FAMILIES:
             return str(terrain), None
         return "fixed", parse_spec(str(terrain))
     raise ValueError(
@@ -113,6 +117,8 @@ class DigTask:
     def _terrain(self, rng: np.random.Generator) -> tuple[str, Heightmap]:
         if self.fixed is not None:
             return "fixed", self.fixed
+        if self.mode in FAMILIES:  # a terrain family or held-out shape (terrain_shapes)
+            return draw_family(self.mode, rng, **self.grid.kwargs())
         kind = self.mode if self.mode != "mixed" else TERRAIN_KINDS[rng.choice(3, p=self._p)]
         c, g = self.cfg, self.grid.kwargs()
         if kind == "flat":

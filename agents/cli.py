@@ -49,6 +49,15 @@ def parser(prog: str = "train.py") -> argparse.ArgumentParser:
     p.add_argument("--ray-address", default=None,
                    help="a running Ray cluster (HOST:PORT) for --backend ray (default: local)")
     p.add_argument("--eval-episodes", type=int, default=None, help="evaluation tasks per terrain")
+    p.add_argument("--constraint", choices=("penalty", "lagrangian"), default=None,
+                   help="the rule cost in training: a fixed penalty cost_penalty (default) or "
+                        "a Lagrange multiplier adapted to keep the episode cost under "
+                        "--cost-budget (agents.lagrangian)")
+    p.add_argument("--cost-budget", type=float, default=None,
+                   help="episode rule-cost budget of --constraint lagrangian (default: 0.05)")
+    p.add_argument("--train-terrains", default=None,
+                   help="comma-separated training kinds (flat,slope,random) or 'wide' "
+                        "(excav_gym.terrain_shapes; default: flat,slope)")
     return p
 
 
@@ -71,7 +80,10 @@ def build_config(a: argparse.Namespace):
     cfg = load(a.config) if a.config is not None else TrainConfig()
     over: dict = {k: v for k, v in (("algo", a.algo), ("warmstart", a.warmstart),
                                     ("timesteps", a.timesteps), ("n_envs", a.n_envs),
-                                    ("seed", a.seed)) if v is not None}
+                                    ("seed", a.seed), ("constraint", a.constraint),
+                                    ("cost_budget", a.cost_budget)) if v is not None}
+    if a.train_terrains is not None:
+        over["train_terrains"] = [k.strip() for k in a.train_terrains.split(",") if k.strip()]
     demos = {k: v for k, v in (("file", str(a.demos) if a.demos else None),
                                ("episodes", a.demo_episodes), ("backend", a.backend),
                                ("ray_address", a.ray_address)) if v is not None}

@@ -229,6 +229,11 @@ class TrainConfig:
     held-out shapes ``mound``, ``trench``, ``step``, ``bumps``, ``tilt``, ``steep``);
     ``cost_penalty``: the training reward is the env reward minus this times the step's
     rule cost (the rules as a Lagrangian penalty with a fixed multiplier; 0: off);
+    ``constraint``: ``penalty`` (that fixed multiplier) or ``lagrangian`` (the multiplier
+    starts at ``cost_penalty`` and is adapted by dual ascent so that the mean episode cost
+    stays under ``cost_budget``: ``lambda <- clip(lambda + lagrange_lr * (cost -
+    cost_budget), 0, lagrange_max)`` every ``lagrange_update_episodes`` training
+    episodes; :mod:`agents.lagrangian`);
     ``algo_kwargs``: SB3 constructor overrides; ``expert``: the planner expert (demos,
     DAgger, residual, the evaluation's planner); ``env``: the environment of training,
     evaluation and demonstrations (its ``task.terrain_weights`` are replaced by the kinds
@@ -246,6 +251,11 @@ class TrainConfig:
     residual_scale: float = 0.3
     td3_noise: float = 0.02
     cost_penalty: float = 5.0
+    constraint: str = "penalty"
+    cost_budget: float = 0.05
+    lagrange_lr: float = 10.0
+    lagrange_update_episodes: int = 4
+    lagrange_max: float = 100.0
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     expert: ExpertConfig = field(default_factory=ExpertConfig)
     demos: DemoConfig = field(default_factory=DemoConfig)
@@ -271,6 +281,16 @@ class TrainConfig:
         interval("residual_scale", self.residual_scale, 0.0, 2.0, lo_open=True)
         interval("td3_noise", self.td3_noise, 0.0, 1.0)
         nonneg("cost_penalty", self.cost_penalty)
+        from agents.lagrangian import CONSTRAINTS
+
+        one_of("constraint", self.constraint, CONSTRAINTS)
+        nonneg("cost_budget", self.cost_budget)
+        positive("lagrange_lr", self.lagrange_lr)
+        int_min("lagrange_update_episodes", self.lagrange_update_episodes, 1)
+        nonneg("lagrange_max", self.lagrange_max)
+        if self.lagrange_max < self.cost_penalty and self.constraint == "lagrangian":
+            raise ValueError(f"lagrange_max={self.lagrange_max!r} is invalid: at least the "
+                             f"initial multiplier cost_penalty={self.cost_penalty!r}")
         if not isinstance(self.algo_kwargs, Mapping):
             raise ValueError("algo_kwargs must be a mapping of SB3 constructor arguments")
         check_kwargs(self.algo, self.algo_kwargs)

@@ -64,10 +64,15 @@ class EnvFactory:
     expert: ExpertConfig | None = None
     cost_penalty: float = 0.0
     env: EnvConfig | None = None
+    adaptive: bool = False  # the multiplier is set from outside (agents.lagrangian)
 
     def __call__(self) -> gym.Env:
         env = gym.make(ENV_ID, **terrain_kwargs(self.kinds, self.env))
-        if self.cost_penalty > 0:
+        if self.adaptive:
+            from excav_gym.wrappers import AdaptiveCostPenalty
+
+            env = AdaptiveCostPenalty(env, self.cost_penalty)
+        elif self.cost_penalty > 0:
             from excav_gym.wrappers import CostPenalty
 
             env = CostPenalty(env, self.cost_penalty)

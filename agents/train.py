@@ -134,7 +134,7 @@ def make_vec_env(cfg: TrainConfig, run_dir: Path):
 
     residual = cfg.residual_scale if cfg.warmstart == "residual" else None
     factory = EnvFactory(tuple(cfg.train_terrains), residual, cfg.expert, cfg.cost_penalty,
-                         cfg.env)
+                         cfg.env, adaptive=cfg.constraint == "lagrangian")
     (run_dir / "monitor").mkdir(parents=True, exist_ok=True)
     fns = [_Monitored(factory, str(run_dir / "monitor" / f"env{i}")) for i in range(cfg.n_envs)]
     venv = DummyVecEnv(fns) if cfg.n_envs == 1 else SubprocVecEnv(fns, start_method="spawn")
@@ -341,6 +341,12 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
         return 0
     cbs = [ProgressBar(cfg.timesteps, model.num_timesteps),
            Checkpointer(run_dir, cfg.checkpoint_every), curve, EnvMetrics()]
+    if cfg.constraint == "lagrangian":
+        from agents.lagrangian import LagrangeMultiplier
+
+        cbs.append(LagrangeMultiplier(cfg.cost_penalty, cfg.cost_budget, cfg.lagrange_lr,
+                                      cfg.lagrange_update_episodes, cfg.lagrange_max,
+                                      run_dir / "lagrangian.json"))
     b = cfg.bc
     if cfg.algo in OFF_POLICY and cfg.warmstart != "none":
         alpha = b.reg_alpha if demos is not None else 0.0

@@ -11,6 +11,13 @@ checkpoint_every: 2000
 residual_scale: 0.3
 td3_noise: 0.02
 cost_penalty: 5.0
+# the rule cost as a constraint: penalty (the fixed cost_penalty) or lagrangian (the
+# multiplier, from cost_penalty, adapted to keep the episode cost under cost_budget)
+constraint: penalty
+cost_budget: 0.05
+lagrange_lr: 10.0
+lagrange_update_episodes: 4
+lagrange_max: 100.0
 algo_kwargs: {}
 # the planner expert (agents.config.ExpertConfig): demonstrations, DAgger labels,
 # the residual mode and the evaluation's planner

@@ -3,6 +3,8 @@
 * :class:`CostPenalty` folds the rule cost into the reward: ``reward - lam * info["cost"]``
   (a Lagrangian-style penalty with a fixed multiplier); ``info["cost_penalty"]`` holds
   the subtracted amount.
+* :class:`AdaptiveCostPenalty` is the same with a multiplier set from outside
+  (``set_lambda``): the Lagrangian learner's (:mod:`agents.lagrangian`).
 * :class:`SafetyGymnasiumAdapter` returns safety-gymnasium's 6-tuple from ``step``:
   ``obs, reward, cost, terminated, truncated, info`` with ``cost = info["cost"]``.
 """
@@ -47,6 +49,30 @@ class CostPenalty(gym.Wrapper):
             truncated,
             {**info, "cost_penalty": penalty},
         )
+
+
+class AdaptiveCostPenalty(CostPenalty):
+    """:class:`CostPenalty` whose multiplier a learner adapts while training: reward
+    ``r - lam * info["cost"]`` with ``lam`` set through :meth:`set_lambda` (SB3 VecEnvs:
+    ``venv.env_method("set_lambda", lam)``; :class:`agents.lagrangian.LagrangeMultiplier`
+    does so); ``info["cost_lambda"]`` holds the multiplier the step used."""
+
+    def set_lambda(self, lam: float) -> float:
+        if not (isinstance(lam, int | float) and math.isfinite(lam) and lam >= 0):
+            raise ValueError(f"lam={lam!r} is invalid: a finite number >= 0 is required")
+        self.lam = float(lam)
+        return self.lam
+
+    def get_lambda(self) -> float:
+        return self.lam
+
+    def reset(self, **kwargs):
+        obs, info = super().reset(**kwargs)
+        return obs, {**info, "cost_lambda": self.lam}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        return obs, reward, terminated, truncated, {**info, "cost_lambda": self.lam}
 
 
 class SafetyGymnasiumAdapter(gym.Wrapper):

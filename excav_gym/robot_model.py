@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import sysconfig
 from functools import lru_cache
 from pathlib import Path
@@ -44,6 +45,8 @@ def ur_description_dir() -> Path:
     candidates = [
         Path(sysconfig.get_paths()["purelib"]),
         Path(sysconfig.get_paths()["platlib"]),
+        # a venv with --system-site-packages finds the package in the base interpreter's
+        *(Path(p) for p in sys.path if p.endswith("site-packages")),
     ]
     for base in candidates:
         d = base / "cmeel.prefix" / "share" / "example-robot-data" / "robots" / "ur_description"

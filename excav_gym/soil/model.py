@@ -13,8 +13,9 @@ from excav_gym.heightmap import Heightmap
 from excav_gym.plane import DigPlane
 from excav_gym.soil.capacity import capacity_table
 from excav_gym.soil.fee import bucket_force, fee_table
-from excav_gym.soil.params import SoilParams, is_finite_number
+from excav_gym.soil.params import SoilParams
 from excav_gym.soil.query import NodeQuery
+from excav_gym.validate import is_finite
 
 _PUSH_TOL = 1e-6  # |t . n_int| below this counts as edge-first (pure penetration)
 _RELAX_RATE = 0.25  # share of a neighbour pair's excess difference moved per axis and step
@@ -88,7 +89,7 @@ class SoilModel:
             raise ValueError(
                 f"heights of shape {h.shape} is invalid: finite [nx, ny] with nx, ny >= 2"
             )
-        if not (is_finite_number(held_volume) and held_volume >= 0):
+        if not (is_finite(held_volume) and held_volume >= 0):
             raise ValueError(f"held_volume={held_volume!r} is invalid: finite and >= 0 (m^3)")
         if params is not None:
             self.params = params
@@ -242,7 +243,7 @@ class SoilModel:
         hx, hy, hz_ = _vec3("heel", heel)
         lx, ly, _ = _vec3("normal", normal)  # (lx, ly): across the cutting edge
         vx, vy, vz = _vec3("tip_velocity", tip_velocity)
-        if not (is_finite_number(dt) and dt > 0):
+        if not (is_finite(dt) and dt > 0):
             raise ValueError(f"dt={dt!r} is invalid: it must be a finite number > 0 (s)")
         ln = math.hypot(lx, ly)
         if ln < 1e-9:

@@ -4,22 +4,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields
-from typing import Any
 
 import numpy as np
 
+from excav_gym.validate import fail, interval, is_finite, nonneg, positive
+
 GRAVITY: float = 9.81
 """Gravitational acceleration (m/s^2)."""
-
-
-def _check(name: str, value: float, ok: bool, allowed: str) -> None:
-    if not ok:
-        raise ValueError(f"soil.{name}={value!r} is invalid: allowed {allowed}")
-
-
-def is_finite_number(value: Any) -> bool:
-    """A finite ``int`` or ``float`` (not a ``bool``)."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)
@@ -40,14 +31,12 @@ class SoilParams:
     surcharge: float = 0.0
 
     def __post_init__(self) -> None:
-        d = self.density
-        _check("density", d, is_finite_number(d) and d > 0, "a finite number > 0 (kg/m^3)")
+        positive("soil.density", self.density, "a finite number > 0 (kg/m^3)")
         for name in ("friction_angle", "repose_angle", "soil_metal_friction"):
-            v = getattr(self, name)
-            _check(name, v, is_finite_number(v) and 0 < v < math.pi / 2, "(0, pi/2) rad")
+            interval(f"soil.{name}", getattr(self, name), 0.0, math.pi / 2, lo_open=True,
+                     hi_open=True, allowed="in (0, pi/2) rad")
         for name in ("cohesion", "surcharge"):
-            v = getattr(self, name)
-            _check(name, v, is_finite_number(v) and v >= 0, "a finite number >= 0 (Pa)")
+            nonneg(f"soil.{name}", getattr(self, name), "a finite number >= 0 (Pa)")
 
     @property
     def unit_weight(self) -> float:
@@ -72,12 +61,12 @@ class SoilRandomization:
             ok = (
                 isinstance(rng, tuple)
                 and len(rng) == 2
-                and all(is_finite_number(v) for v in rng)
+                and all(is_finite(v) for v in rng)
                 and rng[0] <= rng[1]
             )
-            _check(
-                f"randomization.{f.name}", rng, ok, "a pair (lo, hi) of finite numbers, lo <= hi"
-            )
+            if not ok:
+                fail(f"soil.randomization.{f.name}", rng,
+                     "a pair (lo, hi) of finite numbers, lo <= hi")
         # both ends must be valid parameters (SoilParams raises naming the bad one)
         SoilParams(**{f.name: getattr(self, f.name)[0] for f in fields(self)})
         SoilParams(**{f.name: getattr(self, f.name)[1] for f in fields(self)})

@@ -11,6 +11,7 @@ import argparse
 import sys
 
 from planners.compare.cli import add_arguments as add_compare_arguments
+from planners.reproduce.cli import add_arguments as add_reproduce_arguments
 from planners.methods import METHODS, MethodUnavailable, get_method
 from planners.objectives import OBJECTIVES
 from planners.threads import ENV_VAR
@@ -59,6 +60,10 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--plot", default=None, help="draw the plan into this PNG")
     compare = sub.add_parser("compare", help="reproduce the paper's Table I or II")
     add_compare_arguments(compare)
+    reproduce = sub.add_parser(
+        "reproduce", help="the paper's experiments like for like: fair Tables I/II with "
+        "ablations, rule-cone sensitivity, K_bf vs excavated soil (Section V-A)")
+    add_reproduce_arguments(reproduce)
     return p
 
 
@@ -100,7 +105,13 @@ def run_compare(args: argparse.Namespace) -> int:
     return run_from_args(args)
 
 
-COMMANDS = {"plan": run_plan, "compare": run_compare}
+def run_reproduce(args: argparse.Namespace) -> int:
+    from planners.reproduce.cli import run_from_args
+
+    return run_from_args(args)
+
+
+COMMANDS = {"plan": run_plan, "compare": run_compare, "reproduce": run_reproduce}
 """Sub-command -> its runner."""
 
 

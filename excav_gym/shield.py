@@ -1,0 +1,308 @@
+"""A rule shield: the policy's action projected, one step ahead, onto the set that keeps
+rules 4, 5 and 8 (the rules on the motion inside the soil).
+
+At each decision the shield predicts the next sample from the observation: joints
+``q1 = q + dt * vmax * a`` (the action is a joint-velocity command), the tip translation
+``t1 = J_tip(q) vmax a`` (in-plane tip Jacobian, closed form), the heading ``h1`` at
+``q1``, and whether the tip is below the reference surface there. It evaluates the
+rules' margins with their exact Jacobians (:data:`excav_gym.rules.RULES`, ``jac=True``;
+``dt``/``dh`` chained through ``dt1/da = J diag(vmax)`` and ``dh1/da = h1' * dphi/dq *
+dt vmax``) on the pair (now, next):
+
+* rule 8: ``cross(h0, h1) <= heading_turn_tol`` whenever either sample is in the soil;
+* rule 5: ``-(unit(t1) x h1) <= push_tol`` when the next sample is in the soil;
+* rule 4: ``cross(unit(t0), unit(t1)) <= turn_tol`` with ``t0`` the last in-soil
+  translation (rules 4 and 5 only where the translation is faster than ``min_speed``,
+  as the env's costs),
+
+tightened by ``margin`` (per rule), and solves the small QP
+
+    min ||a - a_pi||^2  s.t.  g(a_pi) + G (a - a_pi) <= -margin,  -1 <= a <= 1
+
+exactly (dual coordinate ascent over the at most three linearised rows, the box in closed
+form: :func:`project_box_halfspaces`). When no action satisfies every row the
+policy's action is returned clipped (``info["shield_feasible"] = False``).
+
+:class:`RuleShield` is the env wrapper (the projection in ``step``, its time in
+``shield_time_s``); :class:`Shield` is the same projection as a function of the
+observation, for an agent's action path (:meth:`Shield.project`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from excav_gym.envs.surface import Surface
+from excav_gym.rules import RULES, DigSamples
+
+SHIELD_RULES = ("rule4", "rule5", "rule8")
+"""The rules the shield keeps."""
+
+
+def _line_root(c: np.ndarray, gi: np.ndarray, bi: float) -> float:
+    """The ``lam >= 0`` with ``gi . clip(c - gi lam, -1, 1) = bi`` (the 1-D dual step; the
+    left side falls with ``lam``, piecewise linearly); 0 when it already holds at 0,
+    ``inf`` when no ``lam`` reaches it."""
+    def f(lam: float) -> float:
+        return float(gi @ np.clip(c - gi * lam, -1.0, 1.0)) - bi
+
+    f0 = f(0.0)
+    if f0 <= 0.0:
+        return 0.0
+    nz = gi != 0.0
+    pts = np.concatenate([(c[nz] - 1.0) / gi[nz], (c[nz] + 1.0) / gi[nz]])
+    pts = np.unique(pts[pts > 0.0])
+    lo, flo = 0.0, f0
+    for hi in pts:
+        fhi = f(float(hi))
+        if fhi <= 0.0:
+            return lo + (hi - lo) * flo / (flo - fhi) if flo != fhi else float(hi)
+        lo, flo = float(hi), fhi
+    return math.inf
+
+
+def project_box_halfspaces(a0: np.ndarray, g_rows: np.ndarray, b: np.ndarray,
+                           tol: float = 1e-9, sweeps: int = 200) -> tuple[np.ndarray, bool]:
+    """The point of ``{a : G a <= b, -1 <= a <= 1}`` nearest ``a0`` (Euclidean).
+
+    Exact dual coordinate ascent: for multipliers ``lam >= 0`` of the rows the box
+    minimiser is ``a(lam) = clip(a0 - G^T lam, -1, 1)`` (separable), and each sweep maximises
+    the concave dual exactly along each ``lam_i`` (a piecewise-linear root,
+    :func:`_line_root`). Returns ``(a, True)``, or ``(clip(a0), False)`` when no action
+    satisfies every row inside the box."""
+    a0 = np.asarray(a0, dtype=float)
+    clipped = np.clip(a0, -1.0, 1.0)
+    k = len(b)
+    if k == 0 or np.all(g_rows @ clipped <= b + tol):
+        return clipped, True
+    lam = np.zeros(k)
+    for _ in range(sweeps):
+        moved = 0.0
+        for i in range(k):
+            c = a0 - g_rows.T @ lam + g_rows[i] * lam[i]
+            li = _line_root(c, g_rows[i], float(b[i]))
+            if not math.isfinite(li):
+                return clipped, False
+            moved = max(moved, abs(li - lam[i]))
+            lam[i] = li
+        if moved <= tol:
+            break
+    a = np.clip(a0 - g_rows.T @ lam, -1.0, 1.0)
+    if np.all(g_rows @ a <= b + 1e-7):
+        return a, True
+    return clipped, False
+
+
+class Shield:
+    """The one-step projection for one (unwrapped) digging env ``u`` (see the module
+    docstring); ``margins`` per rule (rule 5's in ``unit(t) . n_int`` units, rules 4 and 8
+    in cross-product units)."""
+
+    def __init__(self, u: Any, margins: dict[str, float] | None = None) -> None:
+        self.u = u
+        self.cfg = u.rules
+        self.margins = {"rule4": 0.0, "rule5": 0.05, "rule8": 0.0, **(margins or {})}
+        self.vmax = np.asarray(u.robot.vmax, dtype=float)
+        self.dt = float(u.dt)
+        self.eps = float(self.cfg.below_surface_eps)
+        self.min_speed = float(u.cfg.min_speed) if hasattr(u, "cfg") else 1e-3
+        self.last_t: tuple[float, float] | None = None
+        self._ref, self._query = None, None
+        self.stats = {"decisions": 0, "active": 0, "changed": 0, "infeasible": 0,
+                      "time_s": 0.0, "max_s": 0.0}
+
+    def reset(self) -> None:
+        self.last_t = None
+
+    def _tip_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """In-plane tip Jacobian ``d(r, z)/dq`` [2, 4] (the swing column is zero)."""
+        poser = getattr(self.u, "poser", None)
+        if poser is None:  # the public PlanarArm (slower, same numbers)
+            return self.u.arm.point_rz_jacobian(q, self.u.arm.tip)[1]
+        cols = [(0.0, 0.0)]
+        for k in (1, 2, 3):
+            qd = [0.0, 0.0, 0.0, 0.0]
+            qd[k] = 1.0
+            cols.append(poser.pose(q, qd).tip_velocity)
+        return np.array(cols).T
+
+    def _surface(self) -> Surface:
+        ref = self.u.reference_terrain
+        if self._ref is not ref:  # a new episode's terrain: the fast bilinear query on it
+            self._ref, self._query = ref, Surface(np.ascontiguousarray(ref.heights),
+                                                  ref.origin, ref.resolution)
+        return self._query
+
+    def predict(self, obs, a: np.ndarray) -> dict:
+        """The samples now and after the command ``a``: ``q1``, tips, translations
+        (``t0``: the last in-soil one, or None), headings, in-soil flags, speeds."""
+        o = self.u.decode_observation(obs)
+        q = np.asarray(o.q, dtype=float)
+        v0 = o.tip_velocity
+        in0 = o.in_soil
+        fast0 = math.hypot(*v0) > self.min_speed
+        t_prev = (v0 if fast0 else self.last_t) if in0 else None
+        cmd = a * self.vmax
+        q1 = q + self.dt * cmd
+        pose = self.u.poser.pose(q1, cmd) if hasattr(self.u, "poser") else None
+        if pose is None:
+            p1 = self.u.pose_at(q1)
+            t1 = tuple(self._tip_jacobian(q1) @ cmd)
+            tip1, h1, tw = p1.tip, p1.heading, p1.tip_world
+        else:
+            tip1, h1, t1, tw = pose.tip, pose.heading, pose.tip_velocity, pose.tip_world
+        zs1 = self._surface().height(tw[0], tw[1])
+        return {"q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
+                "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,
+                "fast1": math.hypot(*t1) > self.min_speed}
+
+    def _active(self, x: dict) -> tuple[str, ...]:
+        if not (x["in0"] or x["in1"]):
+            return ()
+        names = ["rule8"]
+        if x["in1"] and x["fast1"]:
+            names.append("rule5")
+            t0 = x["t0"]
+            if t0 is not None and math.hypot(*t0) > self.min_speed:
+                names.append("rule4")
+        return tuple(names)
+
+    def margins_and_grads(self, x: dict, names) -> list[tuple[float, tuple, tuple]]:
+        """Per active rule: ``(g, dg/dt1, dg/dh1)`` in plain floats (the same numbers as
+        :meth:`reference_margins`, the rules of :data:`~excav_gym.rules.RULES`)."""
+        c = self.cfg
+        (h0r, h0z), (h1r, h1z) = x["h0"], x["h1"]
+        out = []
+        for name in names:
+            if name == "rule8":
+                out.append((h0r * h1z - h0z * h1r - c.heading_turn_tol, (0.0, 0.0),
+                            (-h0z, h0r)))
+                continue
+            tr, tz = x["t1"]
+            n = math.hypot(tr, tz)
+            ur, uz = tr / n, tz / n
+            if name == "rule5":  # g = -cross(u, h1) - push_tol
+                g = -(ur * h1z - uz * h1r) - c.push_tol
+                gu = (-h1z, h1r)
+                gh = (uz, -ur)
+            else:  # rule 4: g = cross(unit(t0), u) - turn_tol
+                ar, az = x["t0"]
+                m = math.hypot(ar, az)
+                ar, az = ar / m, az / m
+                g = ar * uz - az * ur - c.turn_tol
+                gu = (-az, ar)
+                gh = (0.0, 0.0)
+            # chain through unit(): du/dt = (I - u u^T) / |t|
+            d = gu[0] * ur + gu[1] * uz
+            out.append((g, ((gu[0] - d * ur) / n, (gu[1] - d * uz) / n), gh))
+        return out
+
+    def reference_margins(self, x: dict, names) -> list[tuple[float, tuple, tuple]]:
+        """:meth:`margins_and_grads` from :data:`excav_gym.rules.RULES` with ``jac=True``
+        (the reference the fast path is tested against)."""
+        t1 = np.asarray(x["t1"], dtype=float)
+        t0 = np.asarray(x["t0"] if x["t0"] is not None else x["t1"], dtype=float)
+        s = DigSamples(p=np.array([x["p0"], x["p1"]], dtype=float), t=np.stack([t0, t1]),
+                       h=np.array([x["h0"], x["h1"]], dtype=float),
+                       surface_z=np.array([x["p0"][1], x["zs1"]]), surface_slope=np.zeros(2))
+        out = []
+        for name in names:
+            r = RULES[name](s, self.cfg, True)
+            k = 1 if name == "rule5" else 0
+            out.append((float(r.g[k]), tuple(r.dt[k, 1]), tuple(r.dh[k, 1])))
+        return out
+
+    def rows(self, obs, a: np.ndarray):
+        """The linearised rule rows ``(G [k, 4], b [k], names)`` at the action ``a``
+        (only the rules within ``margin`` of a violation), and the memory update."""
+        x = self.predict(obs, a)
+        names = self._active(x)
+        if not names:
+            return np.zeros((0, 4)), np.zeros(0), names, x["t0"]
+        mg = self.margins_and_grads(x, names)
+        near = [i for i, (g, _, _) in enumerate(mg) if g > -self.margins[names[i]] - 1e-12]
+        if not near:
+            return np.zeros((0, 4)), np.zeros(0), names, x["t0"]
+        jt = self._tip_jacobian(x["q1"]) * self.vmax  # d t1 / d a (at q1: the env's t1)
+        h1r, h1z = x["h1"]
+        dh1 = np.outer([-h1z, h1r], np.array([0.0, -1.0, -1.0, -1.0]) * self.vmax * self.dt)
+        gs, bs = [], []
+        for i in near:
+            g, gt, gh = mg[i]
+            grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
+            gs.append(grad)
+            bs.append(-self.margins[names[i]] - g + grad @ a)
+        return np.array(gs), np.array(bs), names, x["t0"]
+
+    def project(self, obs, action, new_episode: bool = False) -> np.ndarray:
+        """The shielded action for observation ``obs`` and the policy's ``action``."""
+        t0 = time.perf_counter()
+        if new_episode:
+            self.reset()
+        a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
+        g, b, names, t_prev = self.rows(obs, a)
+        out, ok = project_box_halfspaces(a, g, b)
+        self.last_t = None if t_prev is None else tuple(float(v) for v in t_prev)
+        st = self.stats
+        st["decisions"] += 1
+        st["active"] += bool(names)
+        st["changed"] += bool(np.any(np.abs(out - a) > 1e-9))
+        st["infeasible"] += not ok
+        dt = time.perf_counter() - t0
+        st["time_s"] += dt
+        st["max_s"] = max(st["max_s"], dt)
+        self.last = {"shield_rows": names, "shield_feasible": ok,
+                     "shield_delta": float(np.linalg.norm(out - a))}
+        return out.astype(np.float32)
+
+
+class RuleShield(gym.Wrapper):
+    """The env with every action projected by :class:`Shield` before it is applied;
+    ``info`` gains ``shield_delta`` (how far the action moved), ``shield_feasible`` and
+    ``shield_rows``; ``shield_time_s`` sums the projection's wall time."""
+
+    def __init__(self, env: gym.Env, margins: dict[str, float] | None = None) -> None:
+        super().__init__(env)
+        self.shield = Shield(env.unwrapped, margins)
+        self._obs = None
+        self._first = True
+
+    @property
+    def shield_time_s(self) -> float:
+        return self.shield.stats["time_s"]
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._obs, self._first = obs, True
+        return obs, info
+
+    def step(self, action):
+        a = self.shield.project(self._obs, action, self._first)
+        self._first = False
+        obs, r, term, trunc, info = self.env.step(a)
+        self._obs = obs
+        return obs, r, term, trunc, {**info, **self.shield.last}
+
+
+class ShieldedAgent:
+    """An agent (``act(obs, new_episode)``) whose actions pass through a :class:`Shield` of
+    ``env``: the shield's time counts in the agent's decision time."""
+
+    def __init__(self, agent: Any, env: gym.Env, margins: dict[str, float] | None = None):
+        self.agent = agent
+        self.shield = Shield(env.unwrapped, margins)
+
+    def act(self, obs, new_episode: bool = False):
+        return self.shield.project(obs, self.agent.act(obs, new_episode), new_episode)
+
+    def extra_time(self) -> float:
+        f = getattr(self.agent, "extra_time", None)
+        return f() if f is not None else 0.0
+
+
+__all__ = ["SHIELD_RULES", "RuleShield", "Shield", "ShieldedAgent", "project_box_halfspaces"]

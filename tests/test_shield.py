@@ -1,0 +1,113 @@
+"""The rule shield (excav_gym.shield): the QP, the fast margins against rules.py, the
+wrapper, that it holds rules 4/5/8 for a policy that breaks them, and its decision time."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from agents.envs import make_env
+from agents.expert import PlannerExpert
+from agents.rollout import rollout
+from excav_gym.shield import RuleShield, Shield, ShieldedAgent, project_box_halfspaces
+
+
+def test_projection_feasible_point_unchanged_and_one_halfspace() -> None:
+    g, b = np.array([[1.0, 1.0, 0.0, 0.0]]), np.array([0.5])
+    a, ok = project_box_halfspaces(np.array([0.1, 0.1, 0.3, -0.2]), g, b)
+    assert ok and np.allclose(a, [0.1, 0.1, 0.3, -0.2])
+    a, ok = project_box_halfspaces(np.array([0.5, 0.5, 0.0, 0.0]), g, b)
+    assert ok and np.allclose(a, [0.25, 0.25, 0.0, 0.0])
+    _, ok = project_box_halfspaces(np.zeros(4), np.array([[1.0, 0, 0, 0]]), np.array([-2.0]))
+    assert not ok  # a < -2 is outside the box
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_projection_matches_a_general_qp_solver(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    k = int(rng.integers(1, 4))
+    g = rng.normal(size=(k, 4))
+    a0 = rng.uniform(-1.3, 1.3, size=4)
+    inner = rng.uniform(-0.5, 0.5, size=4)  # a feasible point: b >= G inner
+    b = g @ inner + rng.uniform(0.0, 0.3, size=k)
+    a, ok = project_box_halfspaces(a0, g, b)
+    ref = minimize(lambda x: np.sum((x - a0) ** 2), inner, jac=lambda x: 2 * (x - a0),
+                   bounds=[(-1, 1)] * 4, method="SLSQP", options={"ftol": 1e-12},
+                   constraints=[{"type": "ineq", "fun": lambda x: b - g @ x,
+                                 "jac": lambda x: -g}])
+    assert ok and np.all(g @ a <= b + 1e-7) and np.all(np.abs(a) <= 1.0)
+    assert np.sum((a - a0) ** 2) <= ref.fun + 1e-6
+
+
+def _states(kind="flat", seed=100_000, n=60):
+    env = make_env((kind,))
+    ex = PlannerExpert(env)
+    seen = []
+    rollout(env, lambda o, first: seen.append(o) or ex.act(o, first), seed=seed)
+    return env, seen[:n]
+
+
+def test_fast_margins_equal_the_rules_jacobians() -> None:
+    env, states = _states()
+    sh = Shield(env.unwrapped)
+    rng = np.random.default_rng(0)
+    checked = rule5 = 0
+    for obs in states:
+        for _ in range(3):
+            a = rng.uniform(-1, 1, size=4)
+            x = sh.predict(obs, a)
+            if x["t0"] is None:
+                x = {**x, "t0": (0.3, -0.1)}
+            names = sh._active({**x, "in0": True})  # rule 5 where the next tip is in
+            fast, ref = sh.margins_and_grads(x, names), sh.reference_margins(x, names)
+            for (g, gt, gh), (rg, rgt, rgh) in zip(fast, ref, strict=True):
+                assert g == pytest.approx(rg, abs=1e-12)
+                np.testing.assert_allclose(gt, rgt, atol=1e-9)
+                np.testing.assert_allclose(gh, rgh, atol=1e-12)
+                checked += 1
+            rule5 += "rule5" in names
+    env.close()
+    assert checked > 100 and rule5 > 20
+
+
+class WobblyExpert:
+    """The planner with the wrist rocked back and forth (rule 8 and 4 breaks in the soil)."""
+
+    def __init__(self, env):
+        self.ex, self.k = PlannerExpert(env), 0
+
+    def act(self, obs, first):
+        a = np.array(self.ex.act(obs, first), dtype=float)
+        self.k = 0 if first else self.k + 1
+        a[3] += 0.2 if self.k % 2 else -0.2
+        return np.clip(a, -1, 1)
+
+
+def _rule_cost(agent, env, seed) -> tuple[float, bool]:
+    ep = rollout(env, agent.act, seed=seed, keep_infos=True)
+    return sum(ep.info_sum(f"cost_rule{k}") for k in (4, 5, 8)), ep.final_info["is_success"]
+
+
+def test_shield_lowers_the_rule_cost_of_a_rule_breaking_policy() -> None:
+    env = make_env(("flat",))
+    plain, ok0 = _rule_cost(WobblyExpert(env), env, 100_000)
+    sa = ShieldedAgent(WobblyExpert(env), env)
+    shielded, ok1 = _rule_cost(sa, env, 100_000)
+    env.close()
+    assert plain > 0.5 and shielded < 0.05 * plain, (plain, shielded)
+    assert ok0 and ok1  # the dig still succeeds through the shield
+    st = sa.shield.stats
+    assert st["changed"] > 5 and st["decisions"] > 20
+    mean_ms = 1e3 * st["time_s"] / st["decisions"]
+    assert mean_ms < 2.0, mean_ms  # target <= 1 ms with the policy; loose for shared CPUs
+
+
+def test_rule_shield_wrapper_infos_and_time() -> None:
+    env = RuleShield(make_env(("mound",)))
+    obs, _ = env.reset(seed=3)
+    for _ in range(5):
+        obs, r, term, trunc, info = env.step(np.array([0.0, 0.3, 0.3, 0.3], np.float32))
+        assert {"shield_delta", "shield_feasible", "shield_rows"} <= set(info)
+    assert env.shield_time_s > 0 and env.shield.stats["decisions"] == 5
+    env.close()

@@ -55,6 +55,9 @@ def parser(prog: str = "train.py") -> argparse.ArgumentParser:
                         "--cost-budget (agents.lagrangian)")
     p.add_argument("--cost-budget", type=float, default=None,
                    help="episode rule-cost budget of --constraint lagrangian (default: 0.05)")
+    p.add_argument("--dagger-rounds", type=int, default=None,
+                   help="DAgger rounds after cloning (bc/bc+demos warm starts; default: 0), "
+                        "on the training terrains (e.g. --train-terrains wide)")
     p.add_argument("--train-terrains", default=None,
                    help="comma-separated training kinds (flat,slope,random) or 'wide' "
                         "(excav_gym.terrain_shapes; default: flat,slope)")
@@ -82,6 +85,9 @@ def build_config(a: argparse.Namespace):
                                     ("timesteps", a.timesteps), ("n_envs", a.n_envs),
                                     ("seed", a.seed), ("constraint", a.constraint),
                                     ("cost_budget", a.cost_budget)) if v is not None}
+    if a.dagger_rounds is not None:
+        int_min("--dagger-rounds", a.dagger_rounds, 0)
+        over["bc"] = {"dagger_rounds": a.dagger_rounds}
     if a.train_terrains is not None:
         over["train_terrains"] = [k.strip() for k in a.train_terrains.split(",") if k.strip()]
     demos = {k: v for k, v in (("file", str(a.demos) if a.demos else None),

@@ -77,12 +77,13 @@ def dagger(
 ) -> tuple[DemoSet, list[dict]]:
     """``rounds`` of DAgger on ``env`` starting from the cloned ``model``; returns the
     aggregated labelled set and one summary per round (the policy's own success rate
-    in that round's non-expert episodes)."""
+    in that round's non-expert episodes, the env steps the round took: ``env_steps``,
+    ``env_steps_total``)."""
     from tqdm import tqdm
 
     oracle = PlannerExpert(env, expert)
     rng = np.random.default_rng(seed)
-    data, log = demos, []
+    data, log, steps = demos, [], 0
     bar = tqdm(total=rounds * episodes, desc="DAgger", unit="ep", disable=not progress)
     for r in range(rounds):
         eps = []
@@ -92,11 +93,14 @@ def dagger(
             eps[-1]["expert"] = use_expert
             bar.update(1)
         own = [e["success"] for e in eps if not e["expert"]]
+        round_steps = int(sum(len(e["labels"]) for e in eps))
+        steps += round_steps
         data = DemoSet.concat([data, _as_set(eps)])
         res = clone(model, data, epochs=epochs, batch_size=batch_size, lr=lr, seed=seed + r,
                     **bc_kwargs)
         log.append({"round": r, "policy_success": float(np.mean(own)) if own else None,
                     "policy_episodes": len(own), "transitions": len(data),
+                    "env_steps": round_steps, "env_steps_total": steps,
                     "bc_loss": res.losses[-1]})
         bar.set_postfix(success=log[-1]["policy_success"])
     bar.close()

@@ -318,7 +318,8 @@ def _dagger(model, cfg: TrainConfig, demos, run_dir: Path) -> list[dict]:
     demos_mod.save(data, run_dir / "dagger_labels.npz")
     for entry in log:
         _say(f"DAgger round {entry['round']}: policy success {entry['policy_success']} "
-             f"({entry['policy_episodes']} episodes), {entry['transitions']} labelled states")
+             f"({entry['policy_episodes']} episodes), {entry['transitions']} labelled states, "
+             f"{entry['env_steps_total']} env steps so far")
     return log
 
 

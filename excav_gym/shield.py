@@ -67,7 +67,7 @@ def _line_root(c: np.ndarray, gi: np.ndarray, bi: float) -> float:
 
 
 def project_box_halfspaces(a0: np.ndarray, g_rows: np.ndarray, b: np.ndarray,
-                           tol: float = 1e-9, sweeps: int = 200) -> tuple[np.ndarray, bool]:
+                           tol: float = 1e-9, sweeps: int = 60) -> tuple[np.ndarray, bool]:
     """The point of ``{a : G a <= b, -1 <= a <= 1}`` nearest ``a0`` (Euclidean).
 
     Exact dual coordinate ascent: for multipliers ``lam >= 0`` of the rows the box

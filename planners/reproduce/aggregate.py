@@ -22,6 +22,11 @@ T2_PAIRS = (
 """Table II's reported ratios ``(numerator, denominator)``."""
 
 
+STD_FLOOR = 0.01
+"""Std ratios are left out where the denominator's std is below this (s): identical
+durations over the starts."""
+
+
 def ratio(a: Any, b: Any) -> float | None:
     if a is None or b is None or not b:
         return None
@@ -89,7 +94,10 @@ def table2_summary(conditions: list[dict[str, Any]], paper_pairs: bool = True) -
         per = []
         for r in conditions:
             ma, mb = r["methods"][a], r["methods"][b]
-            per.append({k: ratio(ma.get(k), mb.get(k)) for k in ("min", "mean", "std")})
+            row = {k: ratio(ma.get(k), mb.get(k)) for k in ("min", "mean", "std")}
+            if (mb.get("std") or 0.0) < STD_FLOOR:  # a std ratio over ~0 says nothing
+                row["std"] = None
+            per.append(row)
         ratios[f"{a}/{b}"] = {f"{k}_ratio": mean([p[k] for p in per]) for k in ("min", "mean", "std")}
         ratios[f"{a}/{b}"]["per_condition"] = per
         ratios[f"{a}/{b}"]["conditions_compared"] = int(sum(p["mean"] is not None for p in per))

@@ -10,9 +10,10 @@ with the condition names ``flat-slow``, ``slope-slow``, ``flat-fast``, ``slope-f
   trials of a condition, ``rho > 0`` and one-sided ``p < 0.05`` in every condition;
 * (c) fast (5 s) digs more than slow (10 s): the same terrain, level and seed paired
   (the env draws the same soil and start for the same seed), a one-sided Wilcoxon
-  signed-rank test of ``fast - slow > 0``, ``p < 0.05`` on both terrains;
+  signed-rank test of ``fast - slow > 0``, ``p < 0.05`` and a mean difference above
+  :data:`MIN_RELATIVE_EFFECT` of the slow mean, on both terrains;
 * (d) slope digs more than flat: paired the same way (same finish time, level, seed),
-  ``slope - flat > 0``, ``p < 0.05`` for both finish times.
+  ``slope - flat > 0``, ``p < 0.05`` and the same minimum effect, for both finish times.
 """
 
 from __future__ import annotations
@@ -23,6 +24,10 @@ from typing import Any
 import numpy as np
 
 ALPHA = 0.05
+MIN_RELATIVE_EFFECT = 0.02
+"""(c) and (d) also need the mean paired difference to exceed this share of the lower
+condition's mean weight: a significant but negligible difference (the paths differ
+slightly, the soil draw is the same) is not the paper's effect."""
 
 
 def _valid(level: dict[str, Any]) -> list[dict[str, Any]]:
@@ -88,8 +93,10 @@ def _wilcoxon_greater(pairs: list[tuple[float, float]]) -> dict[str, Any]:
     from scipy.stats import wilcoxon
 
     d = np.array([x - y for x, y in pairs], dtype=float)
+    base = float(np.mean([y for _, y in pairs])) if pairs else 0.0
     out: dict[str, Any] = {"n_pairs": int(len(d)),
                            "mean_difference_n": _f(d.mean()) if len(d) else None,
+                           "relative_difference": _f(d.mean() / base) if len(d) and base else None,
                            "median_difference_n": _f(np.median(d)) if len(d) else None,
                            "share_greater": _f((d > 0).mean()) if len(d) else None}
     nz = d[np.abs(d) > 1e-12]
@@ -106,7 +113,8 @@ def _pairwise(levels, pairs, claim, test) -> dict[str, Any]:
     for label, hi, lo in pairs:
         if hi in levels and lo in levels:
             per[label] = _wilcoxon_greater(_paired(levels[hi], levels[lo]))
-    ok = bool(per) and all(v["p"] is not None and v["p"] < ALPHA and v["mean_difference_n"] > 0
+    ok = bool(per) and all(v["p"] is not None and v["p"] < ALPHA
+                           and (v["relative_difference"] or 0.0) > MIN_RELATIVE_EFFECT
                            for v in per.values())
     return {"claim": claim, "reproduced": ok, "statistic": {"test": test, "per_pair": per}}
 

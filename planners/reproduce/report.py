@@ -235,9 +235,12 @@ def kbf_markdown(data: dict[str, Any]) -> str:
             txt = "; ".join(f"{n}: rho {_fmt(v['rho'], 2)}, p {_fmt(v['p'], 4)}"
                             for n, v in st["per_condition"].items())
         else:
-            txt = "; ".join(f"{n}: mean diff {_fmt(v['mean_difference_n'], 3)} N, p {_fmt(v['p'], 4)} "
+            txt = "; ".join(f"{n}: mean diff {_fmt(v['mean_difference_n'], 3)} N "
+                            f"({_fmt(100 * v['relative_difference'] if v['relative_difference'] is not None else None, 1)} %), p {_fmt(v['p'], 4)} "
                             f"({v['n_pairs']} pairs)" for n, v in st["per_pair"].items())
         lines.append(f"| ({key}) {f['claim']} | {_fmt(f['reproduced'])} | {st['test']}: {txt} |")
+    lines += ["", f"(c) and (d) also need the mean paired difference above "
+              f"{100 * kbf_stats.MIN_RELATIVE_EFFECT:g} % of the lower condition's mean."]
     lines += ["", "## Full bucket", "",
               f"Bucket volume {fb['bucket_volume_m3'] * 1e6:.0f} cm^3; the env draws the density in "
               f"{fb['density_range_kg_m3'][0]:g}-{fb['density_range_kg_m3'][1]:g} kg/m^3, so a full "
@@ -300,7 +303,7 @@ Mechanisms of the soil model (excav_gym/soil) behind each verdict:
   bucket's tilt only (the rectangle's part below both rims' repose cones). During the drag the
   bucket is nearly flat (capacity ~0.3 of the volume) and fills to that; the curl raises the
   capacity, and what is still being cut in the curl fills it up to the capacity at the exit
-  tilt. Every plan with K_bf >= 1 cuts more than that (cut volume 2-7x the bucket), so the
+  tilt. Every plan with K_bf >= 1 cuts more than that (cut volume 2.3-11.5x the bucket here), so the
   held soil is set by the exit tilt and the repose angle, not by K_bf: finding (b) saturates
   from the lowest level, and the spread comes from the soil draw (repose angle, density).
 * Nothing depends on rate: capacity, spill and the push-ahead rule are quasi-static (no

@@ -162,4 +162,15 @@ def reproduce(cfg: ReproduceConfig, out_dir: str | os.PathLike[str] = "docs/resu
     task_list = tasks(cfg)
     results = execute(task_list, out, workers, resume, progress)
     wall = time.perf_counter() - t0
+    stamp = out / "parts" / "wall_time.json"
+    keys = sorted(t.key for t in task_list)
+    if wall < 5.0 and resume:  # every task reused: report the run that computed them
+        try:
+            prev = json.loads(stamp.read_text())
+            if prev.get("tasks") == keys:
+                wall = float(prev["wall_time_s"])
+        except (OSError, ValueError, KeyError):
+            pass
+    else:
+        write_json_atomic({"wall_time_s": wall, "tasks": keys}, stamp)
     return write_all(cfg, task_list, results, out, wall, workers)

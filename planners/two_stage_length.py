@@ -19,15 +19,13 @@ import time
 import numpy as np
 
 from planners.baselines.two_stage import (
-    STAGE1_DT,
     StageResult,
     geometric_ok,
-    retimed_sampler,
+    multi_start,
     stage2,
 )
-from planners.initial import initial_guess
 from planners.one_stage import Attempt, attempt, attempt_ipopt
-from planners.problem import Layout, Setting, make_setting, no_trajectory, result_from
+from planners.problem import Layout, Setting, make_setting
 from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import PlanResult
@@ -86,44 +84,6 @@ def plan(req: PlanRequest) -> PlanResult:
     setting = make_setting(req)
     req_len = length_request(req)
     setting_len = make_setting(req_len)
-    layout = Layout(req.n_segments)
-    rng = np.random.default_rng(req.seed)
-    dt_init = req.dt_init if req.dt_init is not None else STAGE1_DT
-    results: list[StageResult] = []
-    errors: list[str] = []
-    for _ in range(req.n_starts):
-        try:
-            x0 = initial_guess(setting, layout, rng, dt_init)
-        except ValueError as err:
-            errors.append(str(err))
-            continue
-        results.append(two_stage_length(req, setting, req_len, setting_len, x0))
-        if sum(r.ok for r in results) >= req.min_feasible:
-            break
-    elapsed = time.perf_counter() - t0
-    feasible = [r for r in results if r.ok]
-    extra = {"starts": len(results), "feasible_starts": len(feasible), "stage1_dt": dt_init,
-             "path_objective": PATH_OBJECTIVE, "solver": req.solver, "fallback": False}
-
-    def key(r: StageResult) -> float:
-        return r.retimed.duration if req.objective == "time" else r.check.joint_length
-
-    if feasible:
-        best = min(feasible, key=key)
-        status, msg = "success", f"feasible plan found ({len(feasible)}/{len(results)} starts)"
-    else:
-        timed = [r for r in results if r.check is not None]
-        best = min(timed, key=lambda r: r.check.max_violation) if timed else None
-        status = "infeasible"
-        if not results:
-            msg = f"no initial trajectory: {errors[-1] if errors else 'unknown'}"
-        else:
-            msg = f"no feasible plan in {len(results)} starts: {results[-1].message}"
-    iterations = sum(r.iterations for r in results)
-    if best is None or best.retimed is None:
-        return no_trajectory(req, METHOD, status, msg, elapsed, extra, iterations=iterations)
-    rt = best.retimed
-    extra.update({"stage1_duration": rt.spline.duration, "toppra_gridpoints": int(len(rt.grid))})
-    return result_from(req, setting, METHOD, status, msg, retimed_sampler(setting, req.robot, rt),
-                       rt.duration, rt.time_of(rt.spline.knots), rt.spline.q, elapsed,
-                       iterations, extra)
+    return multi_start(
+        req, setting, METHOD, lambda x0: two_stage_length(req, setting, req_len, setting_len, x0),
+        t0, {"path_objective": PATH_OBJECTIVE, "solver": req.solver, "fallback": False})

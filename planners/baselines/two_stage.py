@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -301,6 +302,16 @@ def plan(req: PlanRequest) -> PlanResult:
     """Plan with the two-stage method (multi-start over stage-1 initial trajectories)."""
     t0 = time.perf_counter()
     setting = make_setting(req)
+    return multi_start(req, setting, METHOD, lambda x0: two_stage(req, setting, x0), t0)
+
+
+def multi_start(req: PlanRequest, setting: Setting, method: str,
+                attempt: Callable[[np.ndarray], StageResult], t0: float,
+                extra: dict | None = None) -> PlanResult:
+    """Run ``attempt`` (path stage + TOPP-RA) from seeded stage-1 initial trajectories
+    (intervals ``req.dt_init`` or ``STAGE1_DT``) until ``req.min_feasible`` pass the dense
+    check; return the best (shortest, or shortest path for ``length``) as ``method``'s
+    result. ``t0``: the request's start (``time.perf_counter()``); ``extra``: more JSON."""
     layout = Layout(req.n_segments)
     rng = np.random.default_rng(req.seed)
     dt_init = req.dt_init if req.dt_init is not None else STAGE1_DT
@@ -312,12 +323,13 @@ def plan(req: PlanRequest) -> PlanResult:
         except ValueError as err:
             errors.append(str(err))
             continue
-        results.append(two_stage(req, setting, x0))
+        results.append(attempt(x0))
         if sum(r.ok for r in results) >= req.min_feasible:
             break
     elapsed = time.perf_counter() - t0
     feasible = [r for r in results if r.ok]
-    extra = {"starts": len(results), "feasible_starts": len(feasible), "stage1_dt": dt_init}
+    extra = {"starts": len(results), "feasible_starts": len(feasible), "stage1_dt": dt_init,
+             **(extra or {})}
 
     def key(r: StageResult) -> float:
         return r.retimed.duration if req.objective == "time" else r.check.joint_length
@@ -333,12 +345,11 @@ def plan(req: PlanRequest) -> PlanResult:
             msg = f"no initial trajectory: {errors[-1] if errors else 'unknown'}"
         else:
             msg = f"no feasible plan in {len(results)} starts: {results[-1].message}"
+    iterations = sum(r.iterations for r in results)
     if best is None or best.retimed is None:
-        return no_trajectory(req, METHOD, status, msg, elapsed, extra,
-                             iterations=sum(r.iterations for r in results))
+        return no_trajectory(req, method, status, msg, elapsed, extra, iterations=iterations)
     rt = best.retimed
     extra.update({"stage1_duration": rt.spline.duration, "toppra_gridpoints": int(len(rt.grid))})
     knots_t = rt.time_of(rt.spline.knots)
-    return result_from(req, setting, METHOD, status, msg, retimed_sampler(setting, req.robot, rt),
-                       rt.duration, knots_t, rt.spline.q, elapsed,
-                       sum(r.iterations for r in results), extra)
+    return result_from(req, setting, method, status, msg, retimed_sampler(setting, req.robot, rt),
+                       rt.duration, knots_t, rt.spline.q, elapsed, iterations, extra)

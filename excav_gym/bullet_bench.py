@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -88,23 +89,8 @@ def raw_step_run(
     )
 
 
-def raw_step_bench(
-    robot: RobotConfig | None = None,
-    grid: TerrainGrid | None = None,
-    *,
-    steps: int = 2000,
-    substeps: int = 24,
-    seed: int = 0,
-    solver_iterations: int = 20,
-    terrain_z: float = -0.05,
-) -> float:
-    """The raw PyBullet bound (control steps per second) of :func:`raw_step_run`."""
-    return raw_step_run(
-        robot,
-        grid,
-        steps=steps,
-        substeps=substeps,
-        seed=seed,
-        solver_iterations=solver_iterations,
-        terrain_z=terrain_z,
-    ).steps_per_s
+def raw_step_bench(robot: RobotConfig | None = None, grid: TerrainGrid | None = None,
+                   **kw: Any) -> float:
+    """The raw PyBullet bound (control steps per second) of :func:`raw_step_run` (same
+    keyword arguments)."""
+    return raw_step_run(robot, grid, **kw).steps_per_s

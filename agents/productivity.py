@@ -27,12 +27,12 @@ PAPER_CYCLES = 5
 """Digs the paper needs in its productivity test (Fig. "Five continuous excavations")."""
 
 
-def load_policy(spec: str, env):
+def load_policy(spec: str, env, runway: float = 0.2):
     """``"heuristic"`` or a run folder -> an object with ``predict(obs)``."""
     if spec == "heuristic":
         from agents.trench_policy import PaperProcedure
 
-        return PaperProcedure(env)
+        return PaperProcedure(env, runway=runway)
     run = Path(spec)
     meta = run / "run.json"
     model = run / "model.zip"
@@ -153,6 +153,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--objective", default="time", choices=("time", "length"),
                    help="planner objective of every dig (the paper: time)")
     p.add_argument("--max-cycles", type=int, default=None)
+    p.add_argument("--runway", type=float, default=0.2,
+                   help="heuristic: never enter nearer than region start + RUNWAY m, so the "
+                        "soil a dig pushes ahead lands beyond the region (0: no floor)")
     p.add_argument("--figure", action="store_true", help="plot the first episode's profiles")
     args = p.parse_args(argv)
     if args.episodes < 1:
@@ -164,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         env = gym.make("ExcavGym/UR5Trench-v0", terrain=args.terrain, max_cycles=args.max_cycles,
                        config={"objective": args.objective})
-        policy = load_policy(args.policy, env)
+        policy = load_policy(args.policy, env, runway=args.runway)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -182,6 +185,7 @@ def main(argv: list[str] | None = None) -> int:
     from excav_gym.fileio import atomic_write
 
     doc = {"policy": args.policy, "terrain": args.terrain, "objective": args.objective,
+           "runway": args.runway if args.policy == "heuristic" else None,
            "episodes": episodes, "summary": summary,
            "wall_s": time.perf_counter() - t0}
     text_json, text_md = json.dumps(doc, indent=1), markdown(args, episodes, summary)

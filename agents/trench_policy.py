@@ -8,7 +8,13 @@ text does not say where each dig enters, so the entry rule implemented here is:
     ``x``; take the stretch holding the highest sample; enter at that stretch's far end
     (largest ``x``: the dig pulls towards the robot, so that is where it starts), plus
     ``lead`` m (0.03: the bucket reaches full depth a few cm after entering), clipped
-    into the env's entry range.
+    into the env's entry range; but never nearer than ``region[0] + runway`` (0.2 m:
+    0.6 m on the paper's region). A K_bf = 3 dig fills the bucket with about a third
+    of what it sweeps and pushes the rest ahead, towards the robot, to where the bucket
+    leaves the soil; entered 0.6 m out it leaves the soil at about 0.2 m, so the pushed
+    soil lands beyond the region's near end, whereas an entry just past a near-end
+    stretch (0.46-0.5 m) leaves the K_bf = 3 plan no runway: it goes deep close to
+    the base (arm contact) or has no plan. ``runway=0`` is the plain far-end rule.
 
 When a request ran no dig (infeasible: the profile did not change and nothing was
 collected) the paper does not say what to do; here the next requests first lower
@@ -30,11 +36,12 @@ from excav_gym.envs.trench_env import PROFILE_SCALE
 class PaperProcedure:
     """SB3-style ``predict`` for one :class:`~excav_gym.envs.trench_env.UR5TrenchEnv`."""
 
-    def __init__(self, env, kbf: float = 3.0, lead: float = 0.03,
+    def __init__(self, env, kbf: float = 3.0, lead: float = 0.03, runway: float = 0.2,
                  retry_offsets: tuple[float, ...] = (0.03, -0.03, 0.06, -0.06, 0.09),
                  fallback_kbf: tuple[float, ...] = (2.0, 1.0)) -> None:
         self.env = env.unwrapped
         self.kbf, self.lead = float(kbf), float(lead)
+        self.runway = float(runway)
         self.retry_offsets = tuple(retry_offsets)
         self.fallback_kbf = tuple(fallback_kbf)
         self._last: np.ndarray | None = None
@@ -53,7 +60,8 @@ class PaperProcedure:
         while end + 1 < len(xs) and above[end + 1]:
             end += 1
         half = 0.5 * (xs[1] - xs[0])
-        return float(np.clip(xs[end] + half + self.lead, *cfg.entry_range))
+        x = max(xs[end] + half + self.lead, cfg.region[0] + self.runway)
+        return float(np.clip(x, *cfg.entry_range))
 
     def act(self, obs: np.ndarray) -> np.ndarray:
         obs = np.asarray(obs, dtype=np.float32)

@@ -212,7 +212,38 @@ def test_paper_procedure_entry_rule(env):
     assert x == pytest.approx(0.69 + pol.lead + pol.retry_offsets[0], abs=1e-6)
 
 
+def test_paper_procedure_runway_keeps_the_exit_beyond_the_region(env):
+    """A near-end stretch is entered no nearer than region[0] + runway (the pushed soil
+    then lands beyond the region's near end); runway=0 is the plain far-end rule."""
+    env.reset(seed=0)
+    u = env.unwrapped
+    n = u.cfg.profile_points
+    obs = np.zeros(n + 3, dtype=np.float32)
+    prof = np.full(n, -0.01)
+    prof[0:3] = 0.05  # a pile at 0.40-0.44 m
+    obs[:n] = prof / PROFILE_SCALE
+    assert PaperProcedure(env).entry(obs) == pytest.approx(u.cfg.region[0] + 0.2)
+    assert PaperProcedure(env, runway=0.0).entry(obs) == pytest.approx(0.44 + 0.01 + 0.03)
+
+
 # --------------------------------------------------------------------- slow
+@pytest.mark.slow
+def test_productivity_setup_finishes_with_the_length_objective():
+    """The paper's setup (flat -0.1 m, target -0.12 m, K_bf = 3): the procedure finishes
+    within 5 digs (the paper's count) with the length objective."""
+    e = UR5TrenchEnv(terrain="flat:-0.1", config=FAST)
+    try:
+        pol = PaperProcedure(e)
+        obs, info = e.reset(seed=0)
+        for _ in range(5):
+            obs, _, term, trunc, info = e.step(pol.predict(obs)[0])
+            if term or trunc:
+                break
+        assert info["is_success"] and info["volume_error"] <= 1e-9
+    finally:
+        e.close()
+
+
 @pytest.mark.slow
 def test_gymnasium_and_sb3_env_checkers():
     from gymnasium.utils.env_checker import check_env
@@ -247,3 +278,32 @@ def test_productivity_cli_bad_policy(tmp_path, capsys):
 
     assert main(["--policy", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
     assert "heuristic" in capsys.readouterr().err
+
+
+def test_render_rgb_array_and_record_video(tmp_path):
+    """``render_mode="rgb_array"``: a uint8 camera frame per cycle, RecordVideo writes a
+    video; an unknown render mode is a ValueError; no render mode renders None."""
+    with pytest.raises(ValueError, match="render_mode"):
+        UR5TrenchEnv(render_mode="human", terrain="flat:-0.1")
+    e = gym.make("ExcavGym/UR5Trench-v0", render_mode="rgb_array", terrain="flat:-0.1",
+                 max_cycles=1, config=FAST, render_width=64, render_height=48)
+    try:
+        e.reset(seed=0)
+        frame = e.render()
+        assert frame.shape == (48, 64, 3) and frame.dtype == np.uint8 and frame.std() > 0
+    finally:
+        e.close()
+    pytest.importorskip("moviepy")
+    from gymnasium.wrappers import RecordVideo
+
+    v = RecordVideo(gym.make("ExcavGym/UR5Trench-v0", render_mode="rgb_array",
+                             terrain="flat:-0.1", max_cycles=1, config=FAST,
+                             render_width=64, render_height=48),
+                    str(tmp_path), episode_trigger=lambda i: True, disable_logger=True)
+    try:
+        v.reset(seed=0)
+        _, _, term, trunc, _ = v.step(v.unwrapped.action_for(0.6, 3.0))
+        assert term or trunc
+    finally:
+        v.close()
+    assert list(tmp_path.glob("*.mp4"))

@@ -248,13 +248,16 @@ class CycleResult:
 class CycleRunner:
     """Runs cycles with one inner ``UR5DigEnv`` (its PyBullet client, its soil model)."""
 
-    def __init__(self, cfg: TrenchConfig, env_config=None, expert_config=None) -> None:
+    def __init__(self, cfg: TrenchConfig, env_config=None, expert_config=None,
+                 render_mode: str | None = None, render_width: int = 320,
+                 render_height: int = 240) -> None:
         from agents.config import ExpertConfig
         from agents.expert import PlannerExpert
         from excav_gym.envs.dig_env import UR5DigEnv
 
         self.cfg = cfg
-        self.inner = UR5DigEnv(config=env_config)
+        self.inner = UR5DigEnv(render_mode=render_mode, config=env_config,
+                               render_width=render_width, render_height=render_height)
         u = self.inner
         u.task = CycleTask(u.cfg.task, u.robot, u.arm, u.grid, rules=u.cfg.rules)
         ecfg = expert_config or ExpertConfig()
@@ -412,6 +415,16 @@ class CycleRunner:
                            self.cfg.infeasible_time, 0.0, 0.0, 0.0, 0,
                            self.expert.plan_time_s - plan_t0, time.perf_counter() - w0, kbf,
                            entry_x)
+
+    def render(self):
+        """The inner env's camera image (``rgb_array``) with the PyBullet arm teleported to
+        the cycle's current joints (the kinematic segments move only ``self.q``) and the
+        heightfield synced to the soil now; ``None`` without a render mode."""
+        u = self.inner
+        if u.render_mode is None:
+            return None
+        u.sim.reset_joints(np.asarray(self.q, dtype=float)[:4])
+        return u.render()
 
     def close(self) -> None:
         self.inner.close()

@@ -79,17 +79,25 @@ def _action(action: Any) -> np.ndarray:
 class UR5TrenchEnv(gym.Env):
     """Lower the region to the target height in as little time as possible.
 
-    Keyword arguments: ``terrain``, ``region``, ``target_height``, ``max_cycles`` (the
+    ``render_mode``: ``None`` or ``"rgb_array"`` (``render_width``/``render_height``
+    pixels; one frame per cycle, so ``gymnasium.wrappers.RecordVideo`` works). Keyword
+    arguments: ``terrain``, ``region``, ``target_height``, ``max_cycles`` (the
     DESIGN interface) and ``config`` (a :class:`TrenchConfig` or a dict of its fields;
     the four override it). :meth:`action_for` maps physical ``(entry_x, K_bf)`` to an
     action; :meth:`profile_line` gives the terrain along the plane (for plots).
     """
 
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
-    def __init__(self, *, terrain: Any = None, region: tuple[float, float] | None = None,
+    def __init__(self, render_mode: str | None = None, *, terrain: Any = None,
+                 region: tuple[float, float] | None = None,
                  target_height: float | None = None, max_cycles: int | None = None,
-                 config: TrenchConfig | dict | None = None) -> None:
+                 config: TrenchConfig | dict | None = None, render_width: int = 320,
+                 render_height: int = 240) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is invalid; allowed: None, "
+                             + ", ".join(map(repr, self.metadata["render_modes"])))
+        self.render_mode = render_mode
         cfg = config if isinstance(config, TrenchConfig) else from_dict(TrenchConfig, config)
         over: dict = {}
         if region is not None:
@@ -100,7 +108,8 @@ class UR5TrenchEnv(gym.Env):
             over["max_cycles"] = int(max_cycles)
         self.cfg = cfg = replace(cfg, **over) if over else cfg
         self.kinds, self.fixed = parse_trench_terrain(terrain)
-        self.runner = CycleRunner(cfg)
+        self.runner = CycleRunner(cfg, render_mode=render_mode, render_width=render_width,
+                                  render_height=render_height)
         if self.fixed is not None:
             self.fixed = self.runner.inner.task.grid.resample(self.fixed)
         self._template = self.runner.inner.grid.template()
@@ -229,6 +238,18 @@ class UR5TrenchEnv(gym.Env):
         terminated = bool(info["region_done"])
         truncated = not terminated and self._cycles >= c.max_cycles
         return self._observation(), float(reward), terminated, truncated, info
+
+    def render(self):
+        """``rgb_array``: the PyBullet camera image (uint8 ``(H, W, 3)``) of the arm at its
+        pose after the last cycle (the ready pose) over the soil now. One frame per step
+        (one dig cycle), so ``RecordVideo`` records a frame per cycle."""
+        if self.render_mode is None:
+            gym.logger.warn('render() called with render_mode=None; make the env with '
+                            'render_mode="rgb_array"')
+            return None
+        if not self._started:
+            raise RuntimeError("call reset() before render()")
+        return self.runner.render()
 
     def close(self) -> None:
         runner = getattr(self, "runner", None)

@@ -232,6 +232,7 @@ def execute(plan: Plan, evaluate: bool = True) -> int:
         return 130
     code = _learn(plan, model, venv, demos, curve)
     venv.close()
+    model.logger.close()  # flush and close the CSV / TensorBoard files of this session
     if code != 0:
         return code
     save_model(model, run_dir / "final_model.zip")

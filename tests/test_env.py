@@ -61,6 +61,9 @@ def env():
 
 # ------------------------------------------------------------------ API checkers
 def test_gymnasium_check_env_no_warnings():
+    import gc
+
+    gc.collect()  # earlier tests' unclosed objects warn now, not inside the block
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         from gymnasium.utils.env_checker import check_env

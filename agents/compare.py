@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
+import sys
 import time
 from pathlib import Path
 
@@ -149,6 +149,9 @@ def main(argv=None) -> int:
     p.add_argument("--dagger-rounds", type=int, default=3)
     p.add_argument("--timesteps", type=int, default=None, help="RL env steps (default: the job's)")
     p.add_argument("--smoke", action="store_true", help="tiny budgets (SMOKE), minutes")
+    p.add_argument("--planner-from", type=Path, default=None,
+                   help="take the planner's episodes from this results.json (python -m "
+                        "agents.evaluate on the same tasks) instead of rerunning it")
     a = p.parse_args(argv)
     seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
     kinds = tuple(k for k in a.kinds.split(",") if k)
@@ -157,8 +160,18 @@ def main(argv=None) -> int:
         base = from_mapping(TrainConfig, merge(to_dict(base), SMOKE))
     if a.timesteps is not None:
         base = dataclasses.replace(base, timesteps=a.timesteps)
+    planner_rows = None
+    if a.planner_from is not None:
+        from agents.evaluate import agent_rows, planner_episodes_from
+
+        try:
+            eps = planner_episodes_from(a.planner_from, kinds, a.episodes, base.eval.seed)
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        planner_rows = agent_rows("planner", eps, kinds, base.train_terrains)
     a.out.mkdir(parents=True, exist_ok=True)
-    per_seed, planner_rows, t0 = [], None, time.perf_counter()
+    per_seed, t0 = [], time.perf_counter()
     for seed in seeds:
         cfg = dataclasses.replace(base, seed=seed)
         runs = train_all(variants(cfg, a.cost_budget, a.dagger_rounds), a.out / f"seed{seed}")
@@ -173,7 +186,8 @@ def main(argv=None) -> int:
     rows = summary([planner_rows, *per_seed], planner_rows)
     meta = {"seeds": seeds, "episodes_per_kind": a.episodes, "kinds": list(kinds),
             "smoke": a.smoke, "timesteps": base.timesteps, "cost_budget": a.cost_budget,
-            "dagger_rounds": a.dagger_rounds, "wall_s": round(time.perf_counter() - t0, 1)}
+            "dagger_rounds": a.dagger_rounds, "wall_s": round(time.perf_counter() - t0, 1),
+            "planner_from": str(a.planner_from) if a.planner_from else None}
     write_json_atomic(a.out / "comparison.json", {"meta": meta, "rows": rows})
     table = markdown(rows, COLS)
     write_text_atomic(a.out / "comparison.md", "# Issue-16 comparison\n\n" + "\n".join(

@@ -124,7 +124,8 @@ class EvalConfig:
     ``terrains`` (kinds outside ``TrainConfig.train_terrains`` are reported as held
     out), the policy and the planner expert on the same tasks; ``every`` env steps a
     learning-curve point on ``curve_episodes`` tasks of the training terrains (0: off);
-    ``plot_paths`` tasks drawn as policy-vs-planner bucket paths."""
+    ``plot_paths`` tasks drawn as policy-vs-planner bucket paths; ``shield``: also the
+    final policy through the rule shield (:mod:`excav_gym.shield`), its own row."""
 
     episodes: int = 8
     seed: int = 100_000
@@ -132,6 +133,7 @@ class EvalConfig:
     every: int = 2000
     curve_episodes: int = 10
     plot_paths: int = 3
+    shield: bool = False
 
     def __post_init__(self) -> None:
         int_min("eval.episodes", self.episodes, 1)

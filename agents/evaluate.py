@@ -219,13 +219,41 @@ def evaluate_agents(agents: dict, kinds, episodes: int, seed: int, train_kinds,
                 bar.update(1)
             env.close()
             eps[name] += kind_eps
-            rows.append(summarise(kind_eps, name, kind, is_held_out(kind, train_kinds)))
-        shape_eps = [e for e in eps[name] if e["terrain"] in HELDOUT_SHAPES]
-        if shape_eps and len(shape_eps) < len(eps[name]):  # the held-out shapes together
-            rows.append(summarise(shape_eps, name, "held-out shapes", True))
-        rows.append(summarise(eps[name], name, "all", False))
+        rows += agent_rows(name, eps[name], kinds, train_kinds)
     bar.close()
     return {"rows": rows, "episodes": eps, "records": records}
+
+
+def agent_rows(name: str, episodes: list[dict], kinds, train_kinds) -> list[dict]:
+    """One agent's table rows from its episodes: one per kind (in ``kinds`` order), the
+    held-out shapes together (when some but not all episodes are on them) and all."""
+    rows = [summarise([e for e in episodes if e["terrain"] == k], name, k,
+                      is_held_out(k, train_kinds)) for k in kinds]
+    shape_eps = [e for e in episodes if e["terrain"] in HELDOUT_SHAPES]
+    if shape_eps and len(shape_eps) < len(episodes):
+        rows.append(summarise(shape_eps, name, "held-out shapes", True))
+    rows.append(summarise(episodes, name, "all", False))
+    return rows
+
+
+def planner_episodes_from(path: Path, kinds, episodes: int, seed: int) -> list[dict]:
+    """The planner's episodes on tasks ``seed .. seed + episodes - 1`` of every kind, taken
+    from an earlier evaluation's ``results.json`` (the planner is deterministic per task:
+    rerunning it gives the same episodes); a one-line error if any task is missing."""
+    path = Path(path)
+    try:
+        got = json.loads(path.read_text())["episodes"]["planner"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{path}: no planner episodes in it ({err})") from None
+    by = {(e["terrain"], int(e["seed"])): e for e in got}
+    out = []
+    for k in kinds:
+        for i in range(seed, seed + episodes):
+            if (k, i) not in by:
+                raise ValueError(f"{path} has no planner episode for terrain {k!r} task seed "
+                                 f"{i}: evaluate the planner with the same --episodes")
+            out.append(by[(k, i)])
+    return out
 
 
 # --------------------------------------------------------------------- tables
@@ -279,14 +307,25 @@ def write_results(out_dir: Path, result: dict, meta: dict) -> dict:
 
 # --------------------------------------------------------------------- CLI
 def _policy_agents(model, algo_name, residual: bool, scale: float, expert_cfg, name: str,
-                   env_cfg=None):
+                   env_cfg=None, shield: bool = False):
+    """``(name, (make_agent, make_env))`` of a policy; ``shield``: its actions through
+    :class:`~excav_gym.shield.ShieldedAgent` (the projection's time counts as decision
+    time)."""
     from agents.envs import EnvFactory
 
     def make_env(kind):
         return EnvFactory((kind,), scale if residual else None,
                           expert_cfg if residual else None, env=env_cfg)()
 
-    return name, (lambda env: PolicyAgent(model, env, name), make_env)
+    def make_agent(env):
+        agent = PolicyAgent(model, env, name)
+        if shield:
+            from excav_gym.shield import ShieldedAgent
+
+            return ShieldedAgent(agent, env)
+        return agent
+
+    return name, (make_agent, make_env)
 
 
 def planner_agent(expert_cfg=None, env_cfg=None):
@@ -300,9 +339,11 @@ def planner_agent(expert_cfg=None, env_cfg=None):
 
 
 def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progress=True,
-                 out_dir: Path | None = None, print_table: bool = True) -> dict:
+                 out_dir: Path | None = None, print_table: bool = True,
+                 shield: bool | None = None) -> dict:
     """Evaluate a run folder's final model (and its warm-start policy, when saved)
-    against the planner; writes ``evaluation/`` in the run folder."""
+    against the planner; writes ``evaluation/`` in the run folder. ``shield`` (default:
+    the run's ``eval.shield``): also the final model through the rule shield."""
     from agents import plots
     from agents.algos import load_model
     from agents.checkpoints import check_model_file
@@ -320,11 +361,14 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
         models.append(("best_model.zip", f"{cfg.algo}+{cfg.warmstart} (best curve point)"))
     if (run_dir / "warmstart_model.zip").is_file():
         models.append(("warmstart_model.zip", f"{cfg.warmstart} only (before RL)"))
+    shield = cfg.eval.shield if shield is None else shield
+    if shield:
+        models.insert(1, ("final_model.zip", f"{cfg.algo}+{cfg.warmstart} + shield"))
     for fname, label in models:
         path = check_model_file(run_dir / fname)
         model = load_model(cfg.algo, path)
         name, spec = _policy_agents(model, cfg.algo, residual, cfg.residual_scale, expert, label,
-                                    cfg.env)
+                                    cfg.env, shield=label.endswith(" + shield"))
         agents[name] = spec
     name, spec = planner_agent(expert, cfg.env)
     agents[name] = spec
@@ -364,6 +408,9 @@ def main(argv=None) -> int:
     p.add_argument("--video", action="store_true",
                    help="also write videos/<kind>.mp4 in the output folder: the policy and "
                         "the planner side by side on each kind's first task")
+    p.add_argument("--shield", action="store_true",
+                   help="also evaluate the policy through the rule shield (excav_gym.shield: "
+                        "rules 4, 5, 8 and the exit guard), its own row")
     a = p.parse_args(argv)
     try:
         kinds = tuple(a.terrains.split(",")) if a.terrains else None
@@ -385,7 +432,7 @@ def main(argv=None) -> int:
         if a.run is not None:
             if not (a.run / "config.yaml").is_file():
                 raise ValueError(f"{a.run} is not a run folder (no config.yaml)")
-            evaluate_run(a.run, a.episodes, kinds, out_dir=a.out)
+            evaluate_run(a.run, a.episodes, kinds, out_dir=a.out, shield=a.shield or None)
             if a.video:
                 _run_videos(a.run, kinds, a.out)
             return 0

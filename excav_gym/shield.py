@@ -1,5 +1,6 @@
 """A rule shield: the policy's action projected, one step ahead, onto the set that keeps
-rules 4, 5 and 8 (the rules on the motion inside the soil).
+rules 4, 5 and 8 (the rules on the motion inside the soil) and keeps the tip in the soil
+where a step would leave it sideways (``stay``).
 
 At each decision the shield predicts the next sample from the observation: joints
 ``q1 = q + dt * vmax * a`` (the action is a joint-velocity command), the tip translation
@@ -13,15 +14,23 @@ dt vmax``) on the pair (now, next):
 * rule 5: ``-(unit(t1) x h1) <= push_tol`` when the next sample is in the soil;
 * rule 4: ``cross(unit(t0), unit(t1)) <= turn_tol`` with ``t0`` the last in-soil
   translation (rules 4 and 5 only where the translation is faster than ``min_speed``,
-  as the env's costs),
+  as the env's costs);
+* ``stay``: when the step would take the tip out of the soil with a translation outside
+  rule 3's cone about the vertical (sideways or down: the surface falls away under the
+  tip, as at a trench's wall), ``z1 - H(r1) <= -(eps + margin)`` instead;
+* rules 3 and 7 on a step that leaves the soil (optional rows, ``rules=``; off by
+  default: measured, they raised the rule-4/5 cost on every terrain kind),
 
-tightened by ``margin`` (per rule), and solves the small QP
+tightened by ``margin`` (per row), and solves the small QP
 
     min ||a - a_pi||^2  s.t.  g(a_pi) + G (a - a_pi) <= -margin,  -1 <= a <= 1
 
-exactly (dual coordinate ascent over the at most three linearised rows, the box in closed
-form: :func:`project_box_halfspaces`). When no action satisfies every row the
-policy's action is returned clipped (``info["shield_feasible"] = False``).
+exactly (dual coordinate ascent over the few linearised rows, the box in closed form:
+:func:`project_box_halfspaces`), then once more with the rows linearised at its answer.
+When no action satisfies every row, rows are given up in :data:`DROP_ORDER` (rule 4
+first, rule 5 last) until one does (``info["shield_feasible"] = False``); if not even
+rule 5 alone can be kept, the policy's action is returned clipped. The swing joint's
+column is zero in every row (the rules are planar).
 
 :class:`RuleShield` is the env wrapper (the projection in ``step``, its time in
 ``shield_time_s``); :class:`Shield` is the same projection as a function of the
@@ -38,10 +47,19 @@ import gymnasium as gym
 import numpy as np
 
 from excav_gym.envs.surface import Surface
+from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 
-SHIELD_RULES = ("rule4", "rule5", "rule8")
-"""The rules the shield keeps."""
+SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay")
+"""The rows the shield can keep: rules 3 and 7 on a step that leaves the soil, rules 4, 5
+and 8 in the soil, and ``stay``: a step that would leave the soil sideways or downwards
+(its translation outside rule 3's cone taken about the vertical: the surface falls away
+under the tip, as over a trench's wall) keeps the tip in instead."""
+DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay")
+"""The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
+every terrain kind; docs/results/issue16.md)."""
+DROP_ORDER = ("rule4", "stay", "rule3", "rule7", "rule8")
+"""Rows given up, in this order, when no action keeps them all (rule 5 is kept last)."""
 
 
 def _line_root(c: np.ndarray, gi: np.ndarray, bi: float) -> float:
@@ -103,10 +121,17 @@ class Shield:
     docstring); ``margins`` per rule (rule 5's in ``unit(t) . n_int`` units, rules 4 and 8
     in cross-product units)."""
 
-    def __init__(self, u: Any, margins: dict[str, float] | None = None) -> None:
+    def __init__(self, u: Any, margins: dict[str, float] | None = None,
+                 rules: tuple[str, ...] = DEFAULT_RULES) -> None:
+        bad = [r for r in rules if r not in SHIELD_RULES]
+        if bad:
+            raise ValueError(f"shield rules {bad} are not supported; allowed: "
+                             f"{', '.join(SHIELD_RULES)}")
+        self.rules = frozenset(rules)
         self.u = u
         self.cfg = u.rules
-        self.margins = {"rule4": 0.0, "rule5": 0.05, "rule8": 0.0, **(margins or {})}
+        self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
+                        "rule8": 0.0, "stay": 0.002, **(margins or {})}
         self.vmax = np.asarray(u.robot.vmax, dtype=float)
         self.dt = float(u.dt)
         self.eps = float(self.cfg.below_surface_eps)
@@ -153,24 +178,34 @@ class Shield:
         if pose is None:
             p1 = self.u.pose_at(q1)
             t1 = tuple(self._tip_jacobian(q1) @ cmd)
-            tip1, h1, tw = p1.tip, p1.heading, p1.tip_world
+            tip1, h1, tw, nrm = p1.tip, p1.heading, p1.tip_world, p1.normal
         else:
             tip1, h1, t1, tw = pose.tip, pose.heading, pose.tip_velocity, pose.tip_world
-        zs1 = self._surface().height(tw[0], tw[1])
+            nrm = pose.normal
+        er = DigPlane.radial_of(nrm)
+        zs1, slope1 = self._surface().height_slope(tw[0], tw[1], *er)
         return {"q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
                 "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,
-                "fast1": math.hypot(*t1) > self.min_speed}
+                "slope1": slope1, "fast1": math.hypot(*t1) > self.min_speed}
 
     def _active(self, x: dict) -> tuple[str, ...]:
         if not (x["in0"] or x["in1"]):
             return ()
         names = ["rule8"]
+        if x["in0"] and not x["in1"]:  # the step exits: rules 3 and 7 on the next sample
+            names.append("rule7")
+            if x["fast1"]:
+                names.append("rule3")
+                tr, tz = x["t1"]
+                if "stay" in self.rules and tz < math.cos(self.cfg.exit_translation_cone) * \
+                        math.hypot(tr, tz):
+                    names.append("stay")
         if x["in1"] and x["fast1"]:
             names.append("rule5")
             t0 = x["t0"]
             if t0 is not None and math.hypot(*t0) > self.min_speed:
                 names.append("rule4")
-        return tuple(names)
+        return tuple(n for n in names if n in self.rules)
 
     def margins_and_grads(self, x: dict, names) -> list[tuple[float, tuple, tuple]]:
         """Per active rule: ``(g, dg/dt1, dg/dh1)`` in plain floats (the same numbers as
@@ -183,6 +218,12 @@ class Shield:
                 out.append((h0r * h1z - h0z * h1r - c.heading_turn_tol, (0.0, 0.0),
                             (-h0z, h0r)))
                 continue
+            if name == "rule7":  # g = cos(cone) - h1_z
+                out.append((math.cos(c.exit_heading_cone) - h1z, (0.0, 0.0), (0.0, -1.0)))
+                continue
+            if name == "stay":  # g = z1 - H(r1) + eps (its gradient is on the tip: rows())
+                out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
+                continue
             tr, tz = x["t1"]
             n = math.hypot(tr, tz)
             ur, uz = tr / n, tz / n
@@ -190,6 +231,13 @@ class Shield:
                 g = -(ur * h1z - uz * h1r) - c.push_tol
                 gu = (-h1z, h1r)
                 gh = (uz, -ur)
+            elif name == "rule3":  # g = cos(cone) - u . n, n the terrain normal there
+                sl = x["slope1"]
+                k = math.sqrt(1.0 + sl * sl)
+                nr, nz = -sl / k, 1.0 / k
+                g = math.cos(c.exit_translation_cone) - (ur * nr + uz * nz)
+                gu = (-nr, -nz)
+                gh = (0.0, 0.0)
             else:  # rule 4: g = cross(unit(t0), u) - turn_tol
                 ar, az = x["t0"]
                 m = math.hypot(ar, az)
@@ -209,19 +257,23 @@ class Shield:
         t0 = np.asarray(x["t0"] if x["t0"] is not None else x["t1"], dtype=float)
         s = DigSamples(p=np.array([x["p0"], x["p1"]], dtype=float), t=np.stack([t0, t1]),
                        h=np.array([x["h0"], x["h1"]], dtype=float),
-                       surface_z=np.array([x["p0"][1], x["zs1"]]), surface_slope=np.zeros(2))
+                       surface_z=np.array([x["p0"][1], x["zs1"]]),
+                       surface_slope=np.array([0.0, x["slope1"]]))
         out = []
         for name in names:
+            if name == "stay":
+                out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
+                continue
             r = RULES[name](s, self.cfg, True)
             k = 1 if name == "rule5" else 0
             out.append((float(r.g[k]), tuple(r.dt[k, 1]), tuple(r.dh[k, 1])))
         return out
 
-    def rows(self, obs, a: np.ndarray):
+    def rows(self, obs, a: np.ndarray, drop: tuple[str, ...] = ()):
         """The linearised rule rows ``(G [k, 4], b [k], names)`` at the action ``a``
         (only the rules within ``margin`` of a violation), and the memory update."""
         x = self.predict(obs, a)
-        names = self._active(x)
+        names = tuple(n for n in self._active(x) if n not in drop)
         if not names:
             return np.zeros((0, 4)), np.zeros(0), names, x["t0"]
         mg = self.margins_and_grads(x, names)
@@ -234,10 +286,33 @@ class Shield:
         gs, bs = [], []
         for i in near:
             g, gt, gh = mg[i]
-            grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
+            if names[i] == "stay":  # d(r1, z1)/da = dt J_tip diag(vmax)
+                grad = (jt[1] - x["slope1"] * jt[0]) * self.dt
+            else:
+                grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
             gs.append(grad)
             bs.append(-self.margins[names[i]] - g + grad @ a)
         return np.array(gs), np.array(bs), names, x["t0"]
+
+    def _solve(self, obs, a: np.ndarray):
+        """The projection with the rows linearised at ``a`` and once more at the result
+        (a projected action may exit the soil or change which rows are active); when no
+        action keeps every row, the rows are dropped in :data:`DROP_ORDER` until one does
+        (``ok`` False: even rule 5 alone could not be kept, the policy's action clipped)."""
+        for k in range(len(DROP_ORDER) + 1):
+            drop = DROP_ORDER[:k]
+            g, b, names, t_prev = self.rows(obs, a, drop)
+            out, ok = project_box_halfspaces(a, g, b)
+            if not ok:
+                continue
+            if len(b):  # re-linearise at the projected action
+                g2, b2, names2, _ = self.rows(obs, out, drop)
+                if len(b2):
+                    out2, ok2 = project_box_halfspaces(a, g2, b2)
+                    if ok2:
+                        out, names = out2, names2
+            return out, k == 0, names, t_prev
+        return out, False, names, t_prev
 
     def project(self, obs, action, new_episode: bool = False) -> np.ndarray:
         """The shielded action for observation ``obs`` and the policy's ``action``."""
@@ -245,8 +320,7 @@ class Shield:
         if new_episode:
             self.reset()
         a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
-        g, b, names, t_prev = self.rows(obs, a)
-        out, ok = project_box_halfspaces(a, g, b)
+        out, ok, names, t_prev = self._solve(obs, a)
         self.last_t = None if t_prev is None else tuple(float(v) for v in t_prev)
         st = self.stats
         st["decisions"] += 1

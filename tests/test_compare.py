@@ -42,3 +42,33 @@ def test_summary_means_over_seeds_and_cost_ratio() -> None:
     assert rows[("planner", "mound")]["cost_vs_planner"] == pytest.approx(1.0)
     assert math.isinf(rows[("clone", "flat")]["cost_vs_planner"])  # planner 0, agent > 0
     assert rows[("planner", "flat")]["cost_vs_planner"] == 0.0
+
+
+def _ep(terrain, seed, cost, success=True):
+    e = {"seed": seed, "terrain": terrain, "success": success, "reason": "success",
+         "excavated_cm3": 10.0, "target_cm3": 10.0, "kbf": 1.0, "target": [0.8, 1.2],
+         "kbf_in_band": True, "cycle_time_s": 5.0, "joint_path_rad": 1.0, "cost": cost,
+         "steps": 50, "latency_ms": 2.0, "latency_max_ms": 9.0}
+    return {**e, **{f"cost_rule{k}": cost / 8 for k in range(1, 9)}}
+
+
+def test_planner_episodes_are_reused_from_an_earlier_evaluation(tmp_path) -> None:
+    import json
+
+    from agents.evaluate import agent_rows, planner_episodes_from
+
+    eps = [_ep(k, 100 + i, 0.01 * i) for k in ("flat", "mound", "steep") for i in range(3)]
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps({"episodes": {"planner": eps, "policy": []}}))
+    got = planner_episodes_from(path, ("mound", "flat"), 2, 100)
+    assert [(e["terrain"], e["seed"]) for e in got] == [("mound", 100), ("mound", 101),
+                                                         ("flat", 100), ("flat", 101)]
+    rows = {r["terrain"]: r for r in agent_rows("planner", got, ("mound", "flat"), ("flat",))}
+    assert set(rows) == {"mound", "flat", "held-out shapes", "all"}
+    assert rows["mound"]["episodes"] == 2 and rows["mound"]["mean_cost"] == pytest.approx(0.005)
+    assert rows["held-out shapes"]["episodes"] == 2 and rows["all"]["episodes"] == 4
+    with pytest.raises(ValueError, match="no planner episode for terrain 'steep' task seed 103"):
+        planner_episodes_from(path, ("steep",), 4, 100)
+    (tmp_path / "bad.json").write_text("{}")
+    with pytest.raises(ValueError, match="no planner episodes"):
+        planner_episodes_from(tmp_path / "bad.json", ("flat",), 1, 100)

@@ -10,7 +10,13 @@ from scipy.optimize import minimize
 from agents.envs import make_env
 from agents.expert import PlannerExpert
 from agents.rollout import rollout
-from excav_gym.shield import RuleShield, Shield, ShieldedAgent, project_box_halfspaces
+from excav_gym.shield import (
+    SHIELD_RULES,
+    RuleShield,
+    Shield,
+    ShieldedAgent,
+    project_box_halfspaces,
+)
 
 
 def test_projection_feasible_point_unchanged_and_one_halfspace() -> None:
@@ -48,18 +54,21 @@ def _states(kind="flat", seed=100_000, n=60):
     return env, seen[:n]
 
 
-def test_fast_margins_equal_the_rules_jacobians() -> None:
-    env, states = _states()
-    sh = Shield(env.unwrapped)
+@pytest.mark.parametrize("kind", ["flat", "steep"])
+def test_fast_margins_equal_the_rules_jacobians(kind: str) -> None:
+    env, states = _states(kind)
+    sh = Shield(env.unwrapped, rules=SHIELD_RULES)
     rng = np.random.default_rng(0)
-    checked = rule5 = 0
+    checked = rule5 = exits = 0
     for obs in states:
-        for _ in range(3):
+        for j in range(3):
             a = rng.uniform(-1, 1, size=4)
             x = sh.predict(obs, a)
             if x["t0"] is None:
                 x = {**x, "t0": (0.3, -0.1)}
-            names = sh._active({**x, "in0": True})  # rule 5 where the next tip is in
+            # rule 5 where the next tip is in; every third draw as an exit (rules 3, 7)
+            names = sh._active({**x, "in0": True, "in1": x["in1"] and j != 2})
+            exits += "rule3" in names
             fast, ref = sh.margins_and_grads(x, names), sh.reference_margins(x, names)
             for (g, gt, gh), (rg, rgt, rgh) in zip(fast, ref, strict=True):
                 assert g == pytest.approx(rg, abs=1e-12)
@@ -68,7 +77,54 @@ def test_fast_margins_equal_the_rules_jacobians() -> None:
                 checked += 1
             rule5 += "rule5" in names
     env.close()
-    assert checked > 100 and rule5 > 20
+    assert checked > 100 and rule5 > 20 and exits > 10
+
+
+def test_stay_row_is_the_tip_depth_linearised() -> None:
+    """The ``stay`` row's gradient is d(z1 - H(r1))/da: checked by finite differences on the
+    in-plane joints (the swing's column is zero in every row, as in the tip Jacobian)."""
+    env, states = _states("steep")
+    sh = Shield(env.unwrapped)
+    rng = np.random.default_rng(1)
+    for obs in states[::6]:
+        a = rng.uniform(-0.8, 0.8, size=4)
+        x = sh.predict(obs, a)
+        jt = sh._tip_jacobian(x["q1"]) * sh.vmax
+        grad = (jt[1] - x["slope1"] * jt[0]) * sh.dt
+        assert grad[0] == 0.0
+        for i in (1, 2, 3):
+            da = np.zeros(4)
+            da[i] = 1e-4
+            y = sh.predict(obs, a + da)
+            fd = ((y["p1"][1] - y["zs1"]) - (x["p1"][1] - x["zs1"])) / 1e-4
+            assert fd == pytest.approx(grad[i], abs=2e-4, rel=2e-2)
+    env.close()
+
+
+def test_rows_are_dropped_in_order_when_no_action_keeps_them_all(monkeypatch) -> None:
+    env = make_env(("flat",))
+    obs, _ = env.reset(seed=0)
+    sh = Shield(env.unwrapped)
+    g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # a0 <= -0.5 and a0 >= 0.5
+
+    def rows(obs, a, drop=()):
+        keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
+        names = tuple(("rule4", "rule5")[i] for i in keep)
+        return g_all[keep], np.array([-0.5, -0.5])[keep], names, None
+
+    monkeypatch.setattr(sh, "rows", rows)
+    a = sh.project(obs, np.zeros(4, np.float32))
+    assert a[0] == pytest.approx(0.5)  # rule 5's row kept, rule 4's given up
+    assert sh.last["shield_rows"] == ("rule5",) and not sh.last["shield_feasible"]
+    assert sh.stats["infeasible"] == 1
+    env.close()
+
+
+def test_unknown_shield_rule_is_a_one_line_error() -> None:
+    env = make_env(("flat",))
+    with pytest.raises(ValueError, match="rule1.*allowed: rule3"):
+        Shield(env.unwrapped, rules=("rule1",))
+    env.close()
 
 
 class WobblyExpert:

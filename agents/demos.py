@@ -22,10 +22,8 @@ raises ``ValueError`` naming it when it is missing, unreadable or inconsistent.
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import os
 import zipfile
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -41,7 +39,6 @@ if TYPE_CHECKING:
 ARRAYS = ("obs", "next_obs", "actions", "labels", "rewards", "dones", "terminals", "episode")
 EPISODE_ARRAYS = ("episode_seeds", "episode_success", "episode_kbf", "episode_return")
 FORMAT_VERSION = 2
-_THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 @dataclass(frozen=True)
@@ -210,11 +207,11 @@ def collect(
     the Gaussian noise added to the executed actions (labels stay the expert's);
     ``expert``/``env``: the expert's and the environment's configuration (``None``: the
     defaults). ``backend="ray"``: the episodes run on ``workers`` Ray actors
-    (:class:`agents.distributed.RayPool`; the cluster at ``ray_address``, else a local Ray)
+    (:class:`excav_gym.parallel.RayPool`; the cluster at ``ray_address``, else a local Ray)
     instead of the process pool; the same seeds, the same demonstrations."""
     from tqdm import tqdm
 
-    from agents.distributed import BACKENDS
+    from excav_gym.parallel import BACKENDS, open_pool
 
     if n_episodes < 1:
         raise ValueError(f"n_episodes={n_episodes} is invalid: at least 1")
@@ -235,41 +232,18 @@ def collect(
             kept.append(ep)
             bar.update(1)
 
-    if backend == "ray":
-        from agents.distributed import RayPool
-
-        with RayPool(max(workers, 1), _init_worker, (kinds, expert, noise, env), _episode,
-                     ray_address) as pool:
-            next_seed = seed
-            while len(kept) < n_episodes and attempted < limit:
-                batch = min(limit - attempted, max(n_episodes - len(kept), workers))
-                seeds = range(next_seed, next_seed + batch)
-                next_seed += batch
-                attempted += batch
-                for ep in pool.map(seeds):
-                    take(ep)
-    elif workers <= 1:
-        _init_worker(kinds, expert, noise, env)
-        s = seed
+    # process: a spawn pool, one BLAS/OpenMP thread per worker (workers <= 1: in this
+    # process); ray: Ray actors. Either way the same seeds, in the same batches.
+    with open_pool(backend, workers, _episode, _init_worker, (kinds, expert, noise, env),
+                   address=ray_address, context="spawn") as pool:
+        next_seed = seed
         while len(kept) < n_episodes and attempted < limit:
-            take(_episode(s))
-            s, attempted = s + 1, attempted + 1
-    else:
-        # one BLAS/OpenMP thread per worker (inherited at spawn); the expert also limits its
-        # solves (planners.threads), and a user's EXCAV_SOLVER_THREADS wins over this default
-        for var in _THREAD_VARS if "EXCAV_SOLVER_THREADS" not in os.environ else ():
-            os.environ.setdefault(var, "1")
-        ctx = mp.get_context("spawn")
-        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                 initargs=(kinds, expert, noise, env)) as pool:
-            next_seed = seed
-            while len(kept) < n_episodes and attempted < limit:
-                batch = min(limit - attempted, max(n_episodes - len(kept), workers))
-                futs = [pool.submit(_episode, next_seed + i) for i in range(batch)]
-                next_seed += batch
-                attempted += batch
-                for f in as_completed(futs):
-                    take(f.result())
+            batch = min(limit - attempted, max(n_episodes - len(kept), workers))
+            seeds = range(next_seed, next_seed + batch)
+            next_seed += batch
+            attempted += batch
+            for ep in pool.map(seeds):
+                take(ep)
     bar.close()
     if not kept:
         raise RuntimeError(f"the expert succeeded in none of {attempted} episodes")

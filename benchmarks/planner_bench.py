@@ -28,6 +28,8 @@ a fallback (``extra.fallback``, e.g. ``one-stage-warm`` returning its warm start
 apart. The JSON written to ``--out`` (median, p90, max, success, fallbacks, per-condition
 durations and solve times) is rewritten atomically after every request; a Markdown copy
 of the tables goes next to it (``.md``). The planner is only measured, never tuned here.
+``--workers N --backend ray [--ray-address HOST:PORT]`` solves the requests on Ray actors
+(:mod:`excav_gym.parallel`) instead of the process pool: the same records, other timings.
 """
 
 from __future__ import annotations
@@ -43,13 +45,13 @@ if __name__ == "__main__" and "--limit-threads" in sys.argv:
         os.environ[_v] = "1"
 
 import argparse  # noqa: E402
+import functools  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
 import statistics  # noqa: E402
 import subprocess  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
-from concurrent.futures import ProcessPoolExecutor, as_completed  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any  # noqa: E402
 
@@ -60,6 +62,7 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(ROOT))
 
 from excav_gym.fileio import write_json_atomic, write_text_atomic  # noqa: E402
+from planners.backends import add_backend_arguments, check_backend_arguments  # noqa: E402
 
 REF_SCRIPT = ROOT.parent / "shared" / "bench" / "ref_slsqp.py"
 """The reference solve (prints its median wall time in seconds)."""
@@ -312,13 +315,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cli", type=int, default=1,
                    help="command-line plan calls to time (default 1; 0: no command-line timing)")
     p.add_argument("--ref", default=str(REF_SCRIPT), help="reference solve script")
-    p.add_argument("--workers", type=int, default=1, help="process pool size (default 1)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="parallel workers: processes or Ray actors (default 1)")
     p.add_argument("--threads", default=None,
                    help="BLAS threads per solve (default $EXCAV_SOLVER_THREADS or 1; 0: no limit)")
     p.add_argument("--limit-threads", action="store_true",
                    help="also set the *_NUM_THREADS variables to 1 before numpy loads")
     p.add_argument("--out", default="results/planner_bench.json", help="JSON to write")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_arguments(p)
     return p
 
 
@@ -337,6 +342,7 @@ def _validate(args: argparse.Namespace) -> None:
     if args.solver not in SOLVERS:
         raise ValueError(f"--solver {args.solver!r} is unknown; allowed: {', '.join(SOLVERS)}")
     parse_threads(args.threads)
+    check_backend_arguments(args)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -358,7 +364,8 @@ def main(argv: list[str] | None = None) -> int:
     config = {
         "command": " ".join([Path(sys.argv[0]).name, *(argv if argv is not None else sys.argv[1:])]),
         **opts, "kind": kind, "sweep": args.sweep, "seed": args.seed, "paper": not args.no_paper,
-        "workers": args.workers, "limit_threads": args.limit_threads,
+        "workers": args.workers, "backend": args.backend, "ray_address": args.ray_address,
+        "limit_threads": args.limit_threads,
         "threads_env": {v: os.environ.get(v) for v in (*_THREAD_VARS, "EXCAV_SOLVER_THREADS")
                         if v in os.environ},
         "cpu_count": os.cpu_count(), "python": platform.python_version(),
@@ -395,15 +402,13 @@ def main(argv: list[str] | None = None) -> int:
         bar.update()
         save(False)
 
-    try:
-        if args.workers == 1:
-            for spec in specs:
-                finish(run_one(spec, opts))
-        else:
-            with ProcessPoolExecutor(args.workers) as pool:
-                futs = [pool.submit(run_one, s, opts) for s in specs]
-                for f in as_completed(futs):
-                    finish(f.result())
+    from excav_gym.parallel import open_pool
+
+    try:  # --workers 1 on the process pool: in this process
+        with open_pool(args.backend, args.workers, functools.partial(run_one, opts=opts),
+                       address=args.ray_address) as pool:
+            for _, rec in pool.imap(specs):
+                finish(rec)
     finally:
         bar.close()
     order = {s["name"]: i for i, s in enumerate(specs)}

@@ -8,6 +8,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from planners.backends import add_backend_arguments, check_backend_arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``compare`` sub-command's options."""
@@ -28,6 +30,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true",
                    help="reuse finished condition files of an identical configuration")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_arguments(p)
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -38,6 +41,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ValueError(f"--workers {args.workers} is invalid: it must be >= 1")
+    check_backend_arguments(args)
     cfg = CompareConfig(table=args.table, starts=args.starts, seed=args.seed,
                         kbf_width=args.kbf_width, vmax=args.vmax,
                         three_phase_grid=args.three_phase_grid)
@@ -47,7 +51,8 @@ def run_from_args(args: argparse.Namespace) -> int:
     fig = parse_condition(args.figure) if args.figure else None
     if fig is not None and conds is not None and fig not in conds:
         conds.append(fig)
-    data = compare(cfg, args.out, conds, args.workers, fig, args.resume, not args.no_progress)
+    data = compare(cfg, args.out, conds, args.workers, fig, args.resume, not args.no_progress,
+                   args.backend, args.ray_address)
     print(markdown(cfg.table, cfg, data["conditions"], data["summary"]))
     print(f"written: {Path(args.out) / f'table{cfg.table}.json'}, "
           f"{Path(args.out) / f'table{cfg.table}.md'}"

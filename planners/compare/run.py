@@ -1,4 +1,5 @@
-"""Running the comparison: both methods on each condition, in worker processes.
+"""Running the comparison: both methods on each condition, in worker processes (this
+machine's process pool, or Ray actors with ``backend="ray"``: :mod:`excav_gym.parallel`).
 
 Every condition's JSON (and the best plan of each method) is written as soon as it
 finishes, so ``--resume`` can reuse it; the table's JSON, Markdown and figure follow.
@@ -7,12 +8,12 @@ finishes, so ``--resume`` can reuse it; the table's JSON, Markdown and figure fo
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import os
 import time
 import traceback
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -189,9 +190,17 @@ def compare(
     figure: Condition | None = None,
     resume: bool = False,
     progress: bool = True,
+    backend: str = "process",
+    address: str | None = None,
 ) -> dict[str, Any]:
-    """Run the comparison; returns the table's JSON (also written to ``out_dir``)."""
+    """Run the comparison; returns the table's JSON (also written to ``out_dir``).
+    ``backend``/``address``: where the conditions run (:func:`excav_gym.parallel.open_pool`;
+    the workers write their files under ``out_dir``, so a cluster needs a shared one)."""
     from tqdm import tqdm
+
+    from excav_gym.parallel import check_backend, open_pool
+
+    check_backend(backend, address)
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -207,20 +216,15 @@ def compare(
     bar = tqdm(total=len(conds), initial=len(done), desc=f"table {cfg.table}", unit="cond",
                disable=not progress)
     t0 = time.perf_counter()
-    args = (cfg.to_dict(), str(out))
-    if workers <= 1 or len(todo) <= 1:
-        for c in todo:
-            done[c.name] = run_condition(args[0], dataclasses.asdict(c), args[1])
-            bar.set_postfix_str(c.name)
-            bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {pool.submit(run_condition, args[0], dataclasses.asdict(c), args[1]): c
-                    for c in todo}
-            for f in as_completed(futs):
-                c = futs[f]
-                done[c.name] = f.result()
-                bar.set_postfix_str(c.name)
+    # absolute: a Ray worker's working directory is not this one
+    run = functools.partial(run_condition, cfg.to_dict(), out_dir=str(out.resolve()))
+    if todo:
+        # one condition on the process pool: in this process (Ray runs where it was asked to)
+        n = 1 if backend == "process" and len(todo) <= 1 else workers
+        with open_pool(backend, n, run, address=address) as pool:
+            for i, res in pool.imap([dataclasses.asdict(c) for c in todo]):
+                done[todo[i].name] = res
+                bar.set_postfix_str(todo[i].name)
                 bar.update()
     bar.close()
     results = [done[c.name] for c in conds]

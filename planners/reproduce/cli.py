@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import argparse
 
+from planners.backends import add_backend_arguments, check_backend_arguments
+
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true",
@@ -29,6 +31,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--resume", action="store_true",
                    help="reuse finished tasks (DIR/parts) of an identical configuration")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_backend_arguments(p)
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -37,6 +40,7 @@ def run_from_args(args: argparse.Namespace) -> int:
 
     if args.workers < 1:
         raise ValueError(f"--workers {args.workers} is invalid: it must be >= 1")
+    check_backend_arguments(args)
     kw = {}
     if args.parts:
         kw["parts"] = tuple(p.strip() for p in args.parts.split(",") if p.strip())
@@ -59,7 +63,8 @@ def run_from_args(args: argparse.Namespace) -> int:
             raise ValueError(f"--kbf-levels {args.kbf_levels!r} is invalid: numbers separated by ','") from None
     kw["seed"] = args.seed
     cfg = ReproduceConfig.quick_config(**kw) if args.quick else ReproduceConfig(**kw)
-    written = reproduce(cfg, args.out, args.workers, args.resume, not args.no_progress)
+    written = reproduce(cfg, args.out, args.workers, args.resume, not args.no_progress,
+                        args.backend, args.ray_address)
     print((open(f"{args.out}/README.md").read()).rstrip())
     print(f"wall time {written['wall_time_s']:.0f} s; written under {args.out}/")
     return 0

@@ -1,8 +1,9 @@
-"""Running the reproduction: every part as independent tasks in one process pool.
+"""Running the reproduction: every part as independent tasks in one pool of workers.
 
 A task is one Table I or II condition (at one band or rule cone) or one Section V-A
-condition at one ``K_bf`` level. Tasks run in worker processes, each limited to one
-BLAS/OpenMP thread (:func:`planners.threads.solver_threads`), longest first; each result
+condition at one ``K_bf`` level. Tasks run in worker processes (this machine's process
+pool, or Ray actors with ``backend="ray"``: :mod:`excav_gym.parallel`), each limited to
+one BLAS/OpenMP thread (:func:`planners.threads.solver_threads`), longest first; each result
 is written to ``DIR/parts/<task>.json`` as soon as it finishes, so ``--resume`` reuses the
 tasks of an identical configuration. The V-A tasks import :mod:`agents.kbf_soil` inside
 the worker (the planners library never imports ``agents`` at module level).
@@ -14,7 +15,6 @@ import importlib
 import json
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -56,6 +56,10 @@ def run_task(kind: str, kwargs: dict[str, Any]) -> dict[str, Any]:
     module, fn = RUNNERS[kind]
     with solver_threads(1):
         return getattr(importlib.import_module(module), fn)(**kwargs)
+
+
+def _run(task: Task) -> dict[str, Any]:
+    return run_task(task.kind, task.kwargs)
 
 
 def _cond(name: str) -> dict[str, float]:
@@ -112,9 +116,15 @@ def _cached(path: Path, task: Task) -> dict[str, Any] | None:
 
 
 def execute(task_list: list[Task], out_dir: Path, workers: int = 2, resume: bool = False,
-            progress: bool = True) -> dict[str, dict[str, Any]]:
-    """Run (or reuse) every task; ``key -> result``."""
+            progress: bool = True, backend: str = "process",
+            address: str | None = None) -> dict[str, dict[str, Any]]:
+    """Run (or reuse) every task; ``key -> result``. ``backend``/``address``: where the
+    tasks run (:func:`excav_gym.parallel.open_pool`; the same results on each)."""
     from tqdm import tqdm
+
+    from excav_gym.parallel import check_backend, open_pool
+
+    check_backend(backend, address)
 
     parts = out_dir / "parts"
     parts.mkdir(parents=True, exist_ok=True)
@@ -137,30 +147,28 @@ def execute(task_list: list[Task], out_dir: Path, workers: int = 2, resume: bool
         bar.set_postfix_str(t.key)
         bar.update()
 
-    if workers <= 1 or len(todo) <= 1:
-        for t in todo:
-            finish(t, run_task(t.kind, t.kwargs))
-    else:
-        env = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-        os.environ.update({k: os.environ.get(k, v) for k, v in env.items()})
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futs = {pool.submit(run_task, t.kind, t.kwargs): t for t in todo}
-            for f in as_completed(futs):
-                finish(futs[f], f.result())
+    if todo:
+        # one task on the process pool: in this process (Ray runs where it was asked to)
+        n = 1 if backend == "process" and len(todo) <= 1 else workers
+        with open_pool(backend, n, _run, address=address) as pool:
+            for i, res in pool.imap(todo):
+                finish(todo[i], res)
     bar.close()
     return done
 
 
 def reproduce(cfg: ReproduceConfig, out_dir: str | os.PathLike[str] = "docs/results/paper",
-              workers: int = 2, resume: bool = False, progress: bool = True) -> dict[str, Any]:
-    """Run ``cfg`` and write every table, JSON, Markdown and figure under ``out_dir``."""
+              workers: int = 2, resume: bool = False, progress: bool = True,
+              backend: str = "process", address: str | None = None) -> dict[str, Any]:
+    """Run ``cfg`` and write every table, JSON, Markdown and figure under ``out_dir``
+    (``backend``/``address``: where the tasks run, see :func:`execute`)."""
     from planners.reproduce.report import write_all
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     task_list = tasks(cfg)
-    results = execute(task_list, out, workers, resume, progress)
+    results = execute(task_list, out, workers, resume, progress, backend, address)
     wall = time.perf_counter() - t0
     stamp = out / "parts" / "wall_time.json"
     keys = sorted(t.key for t in task_list)

@@ -26,7 +26,8 @@ tightened by ``margin`` (per row), and solves the small QP
     min ||a - a_pi||^2  s.t.  g(a_pi) + G (a - a_pi) <= -margin,  -1 <= a <= 1
 
 exactly (dual coordinate ascent over the few linearised rows, the box in closed form:
-:func:`project_box_halfspaces`), then once more with the rows linearised at its answer.
+:func:`project_box_halfspaces`), re-linearised at its answer until the predicted
+(nonlinear) margins hold (at most four passes).
 When no action satisfies every row, rows are given up in :data:`DROP_ORDER` (rule 4
 first, rule 5 last) until one does (``info["shield_feasible"] = False``); if not even
 rule 5 alone can be kept, the policy's action is returned clipped. The swing joint's
@@ -132,6 +133,7 @@ class Shield:
         self.cfg = u.rules
         self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
                         "rule8": 0.0, "stay": 0.002, **(margins or {})}
+        self.passes, self.tol = 4, 1e-3
         self.vmax = np.asarray(u.robot.vmax, dtype=float)
         self.dt = float(u.dt)
         self.eps = float(self.cfg.below_surface_eps)
@@ -295,24 +297,24 @@ class Shield:
         return np.array(gs), np.array(bs), names, x["t0"]
 
     def _solve(self, obs, a: np.ndarray):
-        """The projection with the rows linearised at ``a`` and once more at the result
-        (a projected action may exit the soil or change which rows are active); when no
-        action keeps every row, the rows are dropped in :data:`DROP_ORDER` until one does
-        (``ok`` False: even rule 5 alone could not be kept, the policy's action clipped)."""
+        """Sequential projection: the rows linearised at the current action, the policy's
+        action ``a`` projected onto them, repeated (at most ``passes`` times) until the
+        *predicted* (nonlinear) margins at the answer hold to ``tol``. When they cannot
+        (no action keeps every row, or no convergence), rows are given up in
+        :data:`DROP_ORDER` and it starts again; ``ok`` is True only with every row kept.
+        Returns ``(action, ok, rows, t0)``; the policy's action clipped when even rule 5
+        alone cannot be kept."""
+        names, t_prev = (), None
         for k in range(len(DROP_ORDER) + 1):
-            drop = DROP_ORDER[:k]
-            g, b, names, t_prev = self.rows(obs, a, drop)
-            out, ok = project_box_halfspaces(a, g, b)
-            if not ok:
-                continue
-            if len(b):  # re-linearise at the projected action
-                g2, b2, names2, _ = self.rows(obs, out, drop)
-                if len(b2):
-                    out2, ok2 = project_box_halfspaces(a, g2, b2)
-                    if ok2:
-                        out, names = out2, names2
-            return out, k == 0, names, t_prev
-        return out, False, names, t_prev
+            drop, cur = DROP_ORDER[:k], a
+            for _ in range(self.passes):
+                g, b, names, t_prev = self.rows(obs, cur, drop)
+                if not len(b) or float(np.max(g @ cur - b)) <= self.tol:
+                    return cur, k == 0, names, t_prev
+                cur, ok = project_box_halfspaces(a, g, b)
+                if not ok:
+                    break
+        return a, False, names, t_prev
 
     def project(self, obs, action, new_episode: bool = False) -> np.ndarray:
         """The shielded action for observation ``obs`` and the policy's ``action``."""

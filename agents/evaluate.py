@@ -196,28 +196,73 @@ def summarise(episodes: list[dict], agent: str, terrain: str, held_out: bool) ->
     }
 
 
+def _logged(log: Path | None, key: str) -> dict:
+    """Episodes already in the log ``(agent, terrain, seed) -> episode``. The log's first
+    line holds ``key`` (what was evaluated: models, settings); a log of another key is
+    moved aside to ``<log>.old`` and a new one begun. A torn last line (a crash mid-write)
+    is ignored."""
+    done: dict = {}
+    if log is None:
+        return done
+    lines = log.read_text().splitlines() if log.is_file() else []
+    try:
+        same = bool(lines) and json.loads(lines[0]).get("key") == key
+    except (ValueError, AttributeError):
+        same = False
+    if not same:
+        if log.is_file():
+            log.replace(log.with_name(log.name + ".old"))
+        log.parent.mkdir(parents=True, exist_ok=True)
+        log.write_text(json.dumps({"key": key}) + "\n")
+        return done
+    for line in lines[1:]:
+        try:
+            e = json.loads(line)
+        except ValueError:
+            continue
+        done[(e.pop("agent"), e["terrain"], int(e["seed"]))] = e
+    return done
+
+
 def evaluate_agents(agents: dict, kinds, episodes: int, seed: int, train_kinds,
-                    record: int = 0, progress: bool = True) -> dict:
+                    record: int = 0, progress: bool = True, log: Path | None = None,
+                    log_key: str = "") -> dict:
     """Run every agent (``name -> (agent, env_for_kind)``, ``env_for_kind(kind) -> env``
-    or a dict of envs) on ``episodes`` tasks per kind; returns rows, episodes, records."""
+    or a dict of envs) on ``episodes`` tasks per kind; returns rows, episodes, records.
+
+    ``log``: a JSON-lines file each finished episode is appended to at once; episodes
+    already in it under the same ``log_key`` are taken from it, not rerun (a crashed or
+    stopped evaluation resumes where it was; the ``record`` episodes are always rerun,
+    their paths are not logged)."""
     from tqdm import tqdm
 
+    done = _logged(log, log_key)
     rows, eps, records = [], {}, {}
     total = len(agents) * len(kinds) * episodes
     bar = tqdm(total=total, desc="evaluation", unit="ep", disable=not progress)
     for name, (make_agent, make_env) in agents.items():
         eps[name] = []
         for kind in kinds:
-            env = make_env(kind)
-            agent = make_agent(env)
+            todo = [i for i in range(episodes)
+                    if i < record or (name, kind, seed + i) not in done]
+            env = make_env(kind) if todo else None
+            agent = make_agent(env) if todo else None
             kind_eps = []
             for i in range(episodes):
+                if i not in todo:
+                    kind_eps.append(done[(name, kind, seed + i)])
+                    bar.update(1)
+                    continue
                 ep = run_episode(agent, env, seed + i, record=i < record)
                 if "record" in ep:
                     records[(name, kind, seed + i)] = ep.pop("record")
+                if log is not None:
+                    with open(log, "a") as f:
+                        f.write(json.dumps({"agent": name, **ep}) + "\n")
                 kind_eps.append(ep)
                 bar.update(1)
-            env.close()
+            if env is not None:
+                env.close()
             eps[name] += kind_eps
         rows += agent_rows(name, eps[name], kinds, train_kinds)
     bar.close()
@@ -338,6 +383,12 @@ def planner_agent(expert_cfg=None, env_cfg=None):
                        lambda kind: make_env((kind,), env=env_cfg))
 
 
+def _digest(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
 def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progress=True,
                  out_dir: Path | None = None, print_table: bool = True,
                  shield: bool | None = None) -> dict:
@@ -372,9 +423,13 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
         agents[name] = spec
     name, spec = planner_agent(expert, cfg.env)
     agents[name] = spec
-    res = evaluate_agents(agents, kinds, episodes, cfg.eval.seed, cfg.train_terrains,
-                          record=cfg.eval.plot_paths, progress=progress)
     out_dir = Path(out_dir or run_dir / "evaluation")
+    key = json.dumps({"models": {f: _digest(run_dir / f) for f, _ in models},
+                      "config": (run_dir / "config.yaml").read_text(), "episodes": episodes},
+                     sort_keys=True)
+    res = evaluate_agents(agents, kinds, episodes, cfg.eval.seed, cfg.train_terrains,
+                          record=cfg.eval.plot_paths, progress=progress,
+                          log=out_dir / "episodes.jsonl", log_key=key)
     meta = {"title": f"{cfg.algo} + {cfg.warmstart} vs planner", "run": str(run_dir),
             "episodes_per_terrain": episodes, "eval_seed": cfg.eval.seed,
             "train_terrains": list(cfg.train_terrains), "held_out": list(cfg.held_out)}
@@ -410,7 +465,7 @@ def main(argv=None) -> int:
                         "the planner side by side on each kind's first task")
     p.add_argument("--shield", action="store_true",
                    help="also evaluate the policy through the rule shield (excav_gym.shield: "
-                        "rules 4, 5, 8 and the exit guard), its own row")
+                        "rules 4, 5, 8 and the stay row), its own row")
     a = p.parse_args(argv)
     try:
         kinds = tuple(a.terrains.split(",")) if a.terrains else None

@@ -163,7 +163,9 @@ def run_seeds(seeds: list[int], out: Path, train_args: list[str] = (), workers: 
 def _parser() -> argparse.ArgumentParser:
     from agents.cli import _Parser
 
-    p = _Parser(prog=PROG, description=__doc__.splitlines()[0], allow_abbrev=False)
+    p = _Parser(prog=PROG, description=__doc__.splitlines()[0].replace("``", ""),
+                epilog="Every other option goes to train.py (python train.py --help).",
+                allow_abbrev=False)
     p.add_argument("--seeds", required=True, help="training seeds, e.g. 0,1,2")
     p.add_argument("--out", type=Path, required=True, help="folder of the seed runs")
     p.add_argument("--workers", type=int, default=1, help="seeds trained at once (default 1)")

@@ -37,15 +37,19 @@ EPISODE_CASES: tuple[dict, ...] = (
 
 
 def plan_case(case: dict) -> dict:
-    """The plan of one case, reduced to the numbers a refactor must not change."""
+    """The plan of one case, reduced to the numbers a refactor must not change; solved with
+    one BLAS thread (SLSQP carries the summation order of 1 vs 2 threads into a plan's
+    duration at ~3e-3: the plans were re-recorded so, 2026-12-17, unchanged otherwise)."""
     from planners.methods import get_method
     from planners.request import PlanRequest
+    from planners.threads import solver_threads
 
     req = PlanRequest.from_spec(
         case["terrain"], start_x=case["start_x"], kbf=tuple(case["kbf"]),
         objective=case["objective"], n_starts=case["n_starts"], seed=0,
     )
-    res = get_method(case["method"])(req).to_dict()
+    with solver_threads(1):
+        res = get_method(case["method"])(req).to_dict()
     q = np.asarray(res["samples"]["q"], dtype=float)
     return {
         "status": res["status"],

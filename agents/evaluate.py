@@ -391,10 +391,12 @@ def _digest(path: Path) -> str:
 
 def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progress=True,
                  out_dir: Path | None = None, print_table: bool = True,
-                 shield: bool | None = None) -> dict:
+                 shield: bool | None = None, planner_from: Path | None = None) -> dict:
     """Evaluate a run folder's final model (and its warm-start policy, when saved)
     against the planner; writes ``evaluation/`` in the run folder. ``shield`` (default:
-    the run's ``eval.shield``): also the final model through the rule shield."""
+    the run's ``eval.shield``): also the final model through the rule shield.
+    ``planner_from``: the planner's episodes taken from an earlier ``results.json`` of the
+    same tasks (:func:`planner_episodes_from`) instead of rerunning the planner."""
     from agents import plots
     from agents.algos import load_model
     from agents.checkpoints import check_model_file
@@ -421,8 +423,12 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
         name, spec = _policy_agents(model, cfg.algo, residual, cfg.residual_scale, expert, label,
                                     cfg.env, shield=label.endswith(" + shield"))
         agents[name] = spec
-    name, spec = planner_agent(expert, cfg.env)
-    agents[name] = spec
+    planner_eps = None
+    if planner_from is not None:
+        planner_eps = planner_episodes_from(planner_from, kinds, episodes, cfg.eval.seed)
+    else:
+        name, spec = planner_agent(expert, cfg.env)
+        agents[name] = spec
     out_dir = Path(out_dir or run_dir / "evaluation")
     key = json.dumps({"models": {f: _digest(run_dir / f) for f, _ in models},
                       "config": (run_dir / "config.yaml").read_text(), "episodes": episodes},
@@ -430,9 +436,13 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
     res = evaluate_agents(agents, kinds, episodes, cfg.eval.seed, cfg.train_terrains,
                           record=cfg.eval.plot_paths, progress=progress,
                           log=out_dir / "episodes.jsonl", log_key=key)
+    if planner_eps is not None:
+        res["episodes"]["planner"] = planner_eps
+        res["rows"] += agent_rows("planner", planner_eps, kinds, cfg.train_terrains)
     meta = {"title": f"{cfg.algo} + {cfg.warmstart} vs planner", "run": str(run_dir),
             "episodes_per_terrain": episodes, "eval_seed": cfg.eval.seed,
-            "train_terrains": list(cfg.train_terrains), "held_out": list(cfg.held_out)}
+            "train_terrains": list(cfg.train_terrains), "held_out": list(cfg.held_out),
+            "planner_from": str(planner_from) if planner_from is not None else None}
     data = write_results(out_dir, res, meta)
     plots.bucket_paths(res["records"], out_dir)
     curve = run_dir / "learning_curve.json"
@@ -463,6 +473,9 @@ def main(argv=None) -> int:
     p.add_argument("--video", action="store_true",
                    help="also write videos/<kind>.mp4 in the output folder: the policy and "
                         "the planner side by side on each kind's first task")
+    p.add_argument("--planner-from", type=Path, default=None,
+                   help="take the planner's episodes from this results.json of the same "
+                        "tasks (an earlier evaluation) instead of rerunning the planner")
     p.add_argument("--shield", action="store_true",
                    help="also evaluate the policy through the rule shield (excav_gym.shield: "
                         "rules 4, 5, 8 and the stay row), its own row")
@@ -487,7 +500,8 @@ def main(argv=None) -> int:
         if a.run is not None:
             if not (a.run / "config.yaml").is_file():
                 raise ValueError(f"{a.run} is not a run folder (no config.yaml)")
-            evaluate_run(a.run, a.episodes, kinds, out_dir=a.out, shield=a.shield or None)
+            evaluate_run(a.run, a.episodes, kinds, out_dir=a.out, shield=a.shield or None,
+                         planner_from=a.planner_from)
             if a.video:
                 _run_videos(a.run, kinds, a.out)
             return 0

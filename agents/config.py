@@ -133,7 +133,7 @@ class EvalConfig:
     every: int = 2000
     curve_episodes: int = 10
     plot_paths: int = 3
-    shield: bool = False
+    shield: bool = True
 
     def __post_init__(self) -> None:
         int_min("eval.episodes", self.episodes, 1)

@@ -73,6 +73,7 @@ eval:
   every: 2000
   curve_episodes: 10
   plot_paths: 3
+  shield: true   # also the final policy through the rule shield (excav_gym/shield.py), its own row
 # the environment of training, evaluation and demonstrations
 # (excav_gym.envs.config.EnvConfig; task.terrain_weights are replaced by the kinds drawn)
 env:

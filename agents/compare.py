@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from pathlib import Path
@@ -36,6 +37,8 @@ from excav_gym.terrain_shapes import HELDOUT_SHAPES
 
 KINDS = ("flat", "slope", "random", *HELDOUT_SHAPES)
 AGENTS = ("planner", "clone", "penalty RL", "lagrangian RL", "DAgger", "shielded")
+VARIANTS = ("penalty", "lagrangian", "dagger")
+"""The trained variants (:func:`variants`)."""
 
 SMOKE = {"timesteps": 300, "checkpoint_every": 300, "lagrange_update_episodes": 1,
          "demos": {"episodes": 12},
@@ -94,12 +97,17 @@ def agent_specs(runs: dict[str, Path], cfg: TrainConfig, with_planner: bool) -> 
     specs = {}
     if with_planner:
         specs["planner"] = planner_agent(cfg.expert, cfg.env)[1]
-    specs["clone"] = (policy(runs["penalty"] / "warmstart_model.zip", "clone"), env_for)
-    specs["penalty RL"] = (policy(runs["penalty"] / "final_model.zip", "penalty"), env_for)
-    specs["lagrangian RL"] = (policy(runs["lagrangian"] / "final_model.zip", "lagrangian"),
-                              env_for)
-    specs["DAgger"] = (policy(runs["dagger"] / "final_model.zip", "dagger"), env_for)
-    specs["shielded"] = (policy(runs["penalty"] / "final_model.zip", "shielded", True), env_for)
+    if "penalty" in runs:
+        specs["clone"] = (policy(runs["penalty"] / "warmstart_model.zip", "clone"), env_for)
+        specs["penalty RL"] = (policy(runs["penalty"] / "final_model.zip", "penalty"), env_for)
+    if "lagrangian" in runs:
+        specs["lagrangian RL"] = (policy(runs["lagrangian"] / "final_model.zip", "lagrangian"),
+                                  env_for)
+    if "dagger" in runs:
+        specs["DAgger"] = (policy(runs["dagger"] / "final_model.zip", "dagger"), env_for)
+    if "penalty" in runs:
+        specs["shielded"] = (policy(runs["penalty"] / "final_model.zip", "shielded", True),
+                             env_for)
     return specs
 
 
@@ -137,7 +145,7 @@ COLS = (("terrain", "terrain"), ("agent", "agent"), ("seeds", "seeds"), ("episod
 
 
 def main(argv=None) -> int:
-    from agents.evaluate import evaluate_agents, markdown, write_results
+    from agents.evaluate import evaluate_agents, file_digest, markdown, write_results
     from excav_gym.fileio import write_json_atomic, write_text_atomic
 
     p = argparse.ArgumentParser(prog="python -m agents.compare", description=__doc__.split("\n")[0])
@@ -149,12 +157,21 @@ def main(argv=None) -> int:
     p.add_argument("--dagger-rounds", type=int, default=3)
     p.add_argument("--timesteps", type=int, default=None, help="RL env steps (default: the job's)")
     p.add_argument("--smoke", action="store_true", help="tiny budgets (SMOKE), minutes")
+    p.add_argument("--variants", default=",".join(VARIANTS),
+                   help="trained variants (default all: " + ",".join(VARIANTS) + "; penalty "
+                        "gives the clone, penalty RL and shielded rows)")
     p.add_argument("--planner-from", type=Path, default=None,
                    help="take the planner's episodes from this results.json (python -m "
                         "agents.evaluate on the same tasks) instead of rerunning it")
     a = p.parse_args(argv)
     seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
     kinds = tuple(k for k in a.kinds.split(",") if k)
+    names = tuple(v for v in a.variants.split(",") if v)
+    bad = [v for v in names if v not in VARIANTS]
+    if bad or not names:
+        print(f"error: --variants={a.variants!r} is invalid; allowed: {', '.join(VARIANTS)}",
+              file=sys.stderr)
+        return 2
     base = TrainConfig()
     if a.smoke:
         base = from_mapping(TrainConfig, merge(to_dict(base), SMOKE))
@@ -174,9 +191,14 @@ def main(argv=None) -> int:
     per_seed, t0 = [], time.perf_counter()
     for seed in seeds:
         cfg = dataclasses.replace(base, seed=seed)
-        runs = train_all(variants(cfg, a.cost_budget, a.dagger_rounds), a.out / f"seed{seed}")
+        cfgs = variants(cfg, a.cost_budget, a.dagger_rounds)
+        runs = train_all({n: cfgs[n] for n in names}, a.out / f"seed{seed}")
         specs = agent_specs(runs, cfg, with_planner=planner_rows is None)
-        res = evaluate_agents(specs, kinds, a.episodes, cfg.eval.seed, cfg.train_terrains)
+        key = json.dumps({n: [file_digest(r / f) for f in ("warmstart_model.zip", "final_model.zip")
+                              if (r / f).is_file()] for n, r in runs.items()}, sort_keys=True)
+        res = evaluate_agents(specs, kinds, a.episodes, cfg.eval.seed, cfg.train_terrains,
+                              log=a.out / f"seed{seed}" / "evaluation" / "episodes.jsonl",
+                              log_key=key)
         write_results(a.out / f"seed{seed}" / "evaluation", res,
                       {"title": f"issue-16 comparison, seed {seed}", "kinds": list(kinds),
                        "episodes_per_kind": a.episodes, "smoke": a.smoke})
@@ -187,7 +209,8 @@ def main(argv=None) -> int:
     meta = {"seeds": seeds, "episodes_per_kind": a.episodes, "kinds": list(kinds),
             "smoke": a.smoke, "timesteps": base.timesteps, "cost_budget": a.cost_budget,
             "dagger_rounds": a.dagger_rounds, "wall_s": round(time.perf_counter() - t0, 1),
-            "planner_from": str(a.planner_from) if a.planner_from else None}
+            "planner_from": str(a.planner_from) if a.planner_from else None,
+            "variants": list(names)}
     write_json_atomic(a.out / "comparison.json", {"meta": meta, "rows": rows})
     table = markdown(rows, COLS)
     write_text_atomic(a.out / "comparison.md", "# Issue-16 comparison\n\n" + "\n".join(

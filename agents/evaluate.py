@@ -383,7 +383,7 @@ def planner_agent(expert_cfg=None, env_cfg=None):
                        lambda kind: make_env((kind,), env=env_cfg))
 
 
-def _digest(path: Path) -> str:
+def file_digest(path: Path) -> str:
     import hashlib
 
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
@@ -430,7 +430,7 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
         name, spec = planner_agent(expert, cfg.env)
         agents[name] = spec
     out_dir = Path(out_dir or run_dir / "evaluation")
-    key = json.dumps({"models": {f: _digest(run_dir / f) for f, _ in models},
+    key = json.dumps({"models": {f: file_digest(run_dir / f) for f, _ in models},
                       "config": (run_dir / "config.yaml").read_text(), "episodes": episodes},
                      sort_keys=True)
     res = evaluate_agents(agents, kinds, episodes, cfg.eval.seed, cfg.train_terrains,

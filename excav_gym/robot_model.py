@@ -22,7 +22,6 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from excav_gym.config import BucketGeometry
 from excav_gym.fileio import write_text_atomic
@@ -38,6 +37,16 @@ FLANGE_FRAME = "tool0"
 # y_b = tool x, z_b = -tool z. With wrist_2 = -pi/2, wrist_3 = 0, y_b is the world
 # lateral pointing to the robot's right, so z_b = x_b turned clockwise in (r, z).
 _R_TOOL_BUCKET = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+
+
+def matrix_to_rpy(r: np.ndarray) -> tuple[float, float, float]:
+    """URDF ``rpy`` (rad; fixed axes x, y, z: ``R = Rz(yaw) Ry(pitch) Rx(roll)``) of the
+    rotation matrix ``r`` (the same angles as scipy's ``as_euler("xyz")``, without
+    importing ``scipy.spatial``: ~1 s of every command line's start)."""
+    pitch = float(np.arctan2(-r[2, 0], np.hypot(r[0, 0], r[1, 0]))) + 0.0  # no -0.0
+    if abs(r[2, 0]) < 1.0 - 1e-12:
+        return float(np.arctan2(r[2, 1], r[2, 2])), pitch, float(np.arctan2(r[1, 0], r[0, 0]))
+    return 0.0, pitch, float(np.arctan2(-r[0, 1], r[1, 1]))  # gimbal lock: roll folded in yaw
 
 
 def ur_description_dir() -> Path:
@@ -80,7 +89,7 @@ def bucket_xml(bucket: BucketGeometry) -> str:
     a, b = bucket.mount_offset
     # heel position in tool0 coordinates: flange = heel + a*x_b + b*z_b.
     heel_in_tool = -(a * _R_TOOL_BUCKET[:, 0] + b * _R_TOOL_BUCKET[:, 2])
-    rpy = Rotation.from_matrix(_R_TOOL_BUCKET).as_euler("xyz")
+    rpy = matrix_to_rpy(_R_TOOL_BUCKET)
     brace_dx, brace_dz = a, b - hb
     brace_len = float(np.hypot(brace_dx, brace_dz))
     brace_pitch = -float(np.arctan2(brace_dz, brace_dx))

@@ -304,3 +304,20 @@ def test_from_dict() -> None:
         config.from_dict(RobotConfig, {"bucket": {"depth": 0.1}})
     with pytest.raises(ValueError, match="velocity_cap"):
         config.from_dict(RobotConfig, {"velocity_cap": -1.0})
+
+
+def test_matrix_to_rpy_matches_scipy_and_rebuilds_the_matrix() -> None:
+    from scipy.spatial.transform import Rotation
+
+    from excav_gym.robot_model import _R_TOOL_BUCKET, matrix_to_rpy
+
+    rng = np.random.default_rng(0)
+    mats = [Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix()
+            for _ in range(200)]
+    mats += [_R_TOOL_BUCKET, Rotation.from_euler("xyz", [0.3, np.pi / 2, -0.2]).as_matrix(),
+             Rotation.from_euler("xyz", [0.1, -np.pi / 2, 0.4]).as_matrix()]  # gimbal lock
+    for r in mats:
+        rpy = matrix_to_rpy(r)
+        np.testing.assert_allclose(Rotation.from_euler("xyz", rpy).as_matrix(), r, atol=1e-9)
+    np.testing.assert_allclose(matrix_to_rpy(_R_TOOL_BUCKET),
+                               Rotation.from_matrix(_R_TOOL_BUCKET).as_euler("xyz"), atol=1e-12)

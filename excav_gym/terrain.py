@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import ndimage
 
 from excav_gym.fileio import atomic_write
 from excav_gym.heightmap import Heightmap
@@ -224,6 +223,8 @@ def smooth_random(
         )
     origin, gx, gy = _grid(x_range, y_range, resolution)
     rng = np.random.default_rng(int(seed))
+    from scipy import ndimage  # here: scipy.ndimage costs ~0.3-1 s of imports
+
     field = ndimage.gaussian_filter(
         rng.standard_normal(gx.shape), sigma=ls / float(resolution), mode="reflect"
     )

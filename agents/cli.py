@@ -8,6 +8,11 @@ from them (behaviour cloning + demonstrations in the replay buffer + a critic-on
 warm-up), train 10k env steps on the cost-penalised reward with the actor guarded
 (:class:`agents.callbacks.ActorGuard`), evaluate against the planner on seeded tasks
 including a held-out terrain kind, and print the comparison table.
+
+``--env`` picks the job (:data:`JOBS`): ``dig`` (the default: one scoop,
+``ExcavGym/UR5Dig-v0``, the flags below) or ``trench`` (a dig scheduler on
+``ExcavGym/UR5Trench-v0``, one step = one dig cycle: :mod:`agents.trench_train`, its own
+flags: ``train.py --env trench --help``).
 """
 
 from __future__ import annotations
@@ -19,6 +24,12 @@ from pathlib import Path
 from agents.algos import ALGOS
 from agents.warmstart import WARM_STARTS
 from excav_gym.validate import int_min
+
+JOBS: dict[str, str] = {
+    "dig": "agents.cli:main_dig",
+    "trench": "agents.trench_train:main",
+}
+"""``train.py --env NAME`` -> the ``module:function(argv, prog)`` that runs that job."""
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,6 +43,9 @@ def parser(prog: str = "train.py") -> argparse.ArgumentParser:
         "Warm-start an SB3 agent from the excavation planner, train it and evaluate it "
         "against the planner. With no arguments: the built-in default job "
         "(configs/default.yaml)."))
+    p.add_argument("--env", choices=tuple(JOBS), default="dig",
+                   help="the job: dig (one scoop, UR5Dig-v0; default) or trench (a dig "
+                        "scheduler on UR5Trench-v0: train.py --env trench --help)")
     p.add_argument("--algo", choices=ALGOS, default=None, help="RL algorithm (default: td3)")
     p.add_argument("--warmstart", choices=tuple(WARM_STARTS), default=None,
                    help="warm-start mode (default: bc+demos)")
@@ -104,10 +118,42 @@ def build_config(a: argparse.Namespace):
     return from_mapping(TrainConfig, merge(to_dict(cfg), over))
 
 
+def _split_env(argv: list[str]) -> tuple[str, list[str]]:
+    """``--env NAME`` / ``--env=NAME`` taken out of ``argv`` (default ``dig``)."""
+    rest, env, i = [], "dig", 0
+    while i < len(argv):
+        arg = argv[i]
+        if arg == "--env" and i + 1 < len(argv):
+            env, i = argv[i + 1], i + 2
+            continue
+        if arg.startswith("--env="):
+            env = arg.split("=", 1)[1]
+        else:
+            rest.append(arg)
+        i += 1
+    return env, rest
+
+
 def main(argv=None) -> int:
+    """Dispatch on ``--env`` (:data:`JOBS`)."""
+    import importlib
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    env, rest = _split_env(argv)
+    if env not in JOBS:
+        print(f"train.py: error: argument --env: invalid choice: {env!r} (choose from "
+              f"{', '.join(map(repr, JOBS))})", file=sys.stderr)
+        return 2
+    mod, fn = JOBS[env].split(":")
+    job = getattr(importlib.import_module(mod), fn)
+    return job(rest, prog="train.py" if env == "dig" else f"train.py --env {env}")
+
+
+def main_dig(argv=None, prog: str = "train.py") -> int:
+    """The dig job (``ExcavGym/UR5Dig-v0``)."""
     from agents.train import UsageError, execute, prepare, resumed_config
 
-    a = parser().parse_args(argv)
+    a = parser(prog).parse_args(argv)
     command = ["train.py", *(sys.argv[1:] if argv is None else argv)]
     try:
         if a.resume:
@@ -131,4 +177,4 @@ def main(argv=None) -> int:
     return execute(plan)
 
 
-__all__ = ["build_config", "main", "parser"]
+__all__ = ["JOBS", "build_config", "main", "main_dig", "parser"]

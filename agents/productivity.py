@@ -6,7 +6,10 @@
 ``--policy heuristic`` is :class:`agents.trench_policy.PaperProcedure` (``K_bf = 3``,
 time-optimal digs, entry at the far end of the highest remaining stretch); ``--policy
 RUN_DIR`` loads ``RUN_DIR/model.zip`` with the algorithm named in ``RUN_DIR/run.json``
-(``{"algo": "ppo"}``, as :mod:`agents.trench_train` writes). Episode ``i`` is reset with
+(as ``train.py --env trench`` / :mod:`agents.trench_train` writes it: ``algo`` and the
+``env_config`` the model was trained in, which the evaluation env is built with; its
+``objective`` unless ``--objective`` is given; ``heuristic``: ``time`` unless given;
+a model whose observation/action spaces differ from the env's is an error). Episode ``i`` is reset with
 seed ``S + i``. Writes ``DIR/results.json`` (``episodes``: seed, cycles, total_time,
 removed_volume, cost, success, and the per-cycle records; ``summary``: success_rate,
 mean_cycles, mean_total_time, mean_cost), ``DIR/results.md`` and, with ``--figure``, the
@@ -27,21 +30,46 @@ PAPER_CYCLES = 5
 """Digs the paper needs in its productivity test (Fig. "Five continuous excavations")."""
 
 
-def load_policy(spec: str, env, runway: float = 0.2):
-    """``"heuristic"`` or a run folder -> an object with ``predict(obs)``."""
+def run_meta(spec: str) -> dict | None:
+    """``None`` for ``"heuristic"``, else the run folder's ``run.json`` (``ValueError``
+    naming what is missing or wrong)."""
     if spec == "heuristic":
-        from agents.trench_policy import PaperProcedure
-
-        return PaperProcedure(env, runway=runway)
+        return None
     run = Path(spec)
-    meta = run / "run.json"
-    model = run / "model.zip"
+    meta, model = run / "run.json", run / "model.zip"
     if not (meta.is_file() and model.is_file()):
         raise ValueError(f"--policy {spec!r} is invalid: 'heuristic' or a run folder with "
                          "run.json and model.zip")
+    try:
+        data = json.loads(meta.read_text())
+    except (OSError, ValueError) as err:
+        raise ValueError(f"--policy {spec!r}: {meta} is not valid JSON: {err}") from None
+    if not isinstance(data, dict) or "algo" not in data:
+        raise ValueError(f"--policy {spec!r}: {meta} names no 'algo'")
+    if data.get("env", "trench") != "trench":
+        raise ValueError(f"--policy {spec!r} was trained on env {data['env']!r}, not 'trench'")
+    return data
+
+
+def load_policy(spec: str, env, runway: float = 0.2):
+    """``"heuristic"`` or a run folder -> an object with ``predict(obs)``."""
+    meta = run_meta(spec)
+    if meta is None:
+        from agents.trench_policy import PaperProcedure
+
+        return PaperProcedure(env, runway=runway)
     from agents.algos import load_model
 
-    return load_model(json.loads(meta.read_text())["algo"], model)
+    try:
+        model = load_model(meta["algo"], Path(spec) / "model.zip")
+    except (ValueError, KeyError, OSError, RuntimeError) as err:
+        raise ValueError(f"--policy {spec!r}: model.zip does not load as "
+                         f"{meta['algo']!r}: {str(err).splitlines()[0] if str(err) else err}") from None
+    for name in ("observation_space", "action_space"):
+        if getattr(model, name).shape != getattr(env, name).shape:
+            raise ValueError(f"--policy {spec!r}: the model's {name} {getattr(model, name).shape} "
+                             f"is not the env's {getattr(env, name).shape}")
+    return model
 
 
 def run_episode(env, policy, seed: int, keep_profiles: bool = False) -> dict:
@@ -150,8 +178,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--episodes", type=int, default=1)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", required=True)
-    p.add_argument("--objective", default="time", choices=("time", "length"),
-                   help="planner objective of every dig (the paper: time)")
+    p.add_argument("--objective", default=None, choices=("time", "length"),
+                   help="planner objective of every dig (default: the run's; heuristic: "
+                        "time, the paper's)")
     p.add_argument("--max-cycles", type=int, default=None)
     p.add_argument("--runway", type=float, default=0.2,
                    help="heuristic: never enter nearer than region start + RUNWAY m, so the "
@@ -165,8 +194,12 @@ def main(argv: list[str] | None = None) -> int:
     import excav_gym  # noqa: F401
 
     try:
+        meta = run_meta(args.policy)
+        config = dict((meta or {}).get("env_config") or {})
+        args.objective = args.objective or config.get("objective", "time")
+        config["objective"] = args.objective
         env = gym.make("ExcavGym/UR5Trench-v0", terrain=args.terrain, max_cycles=args.max_cycles,
-                       config={"objective": args.objective})
+                       config=config)
         policy = load_policy(args.policy, env, runway=args.runway)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)

@@ -1,0 +1,123 @@
+"""The trench job (issue 14): ``train.py --env trench`` trains a dig scheduler on
+``ExcavGym/UR5Trench-v0`` and writes a run folder that ``python -m agents.productivity
+--policy RUN_DIR`` loads; bad input is one line and exit code 2.
+
+The end-to-end run is tiny (2 procedure episodes on flat terrain, 6 RL cycles, the
+``length`` objective: ~1 s a cycle) and ``slow``; the CLI checks are fast.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from agents.cli import JOBS
+from agents.cli import main as train_main
+from agents.trench_train import TrenchTrainConfig, load_config
+
+
+def _tiny(tmp_path, **over):
+    cfg = {"timesteps": 6, "terrain": "flat", "demo_episodes": 2, "eval_every": 3,
+           "curve_episodes": 1, "checkpoint_every": 3,
+           "bc": {"epochs": 5, "critic_steps": 4, "freeze_steps": 2},
+           "algo_kwargs": {"batch_size": 4},
+           "env": {"max_cycles": 3, "objective": "length"}, **over}
+    p = tmp_path / "tiny.yaml"
+    p.write_text(yaml.safe_dump(cfg))
+    return p
+
+
+def test_registry_and_defaults():
+    assert set(JOBS) >= {"dig", "trench"}
+    cfg = TrenchTrainConfig()
+    assert cfg.algo == "sac" and cfg.warmstart == "bc+demos" and cfg.env.objective == "length"
+    assert load_config("configs/trench.yaml") == cfg  # the shipped file is the defaults
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["--env", "trench", "--timesteps", "0"], "--timesteps"),
+    (["--env", "trench", "--algo", "crossq"], "--algo"),
+    (["--env", "trench", "--algo", "ppo", "--warmstart", "bc+demos"], "off-policy"),
+    (["--env", "trench", "--terrain", "cliff"], "--terrain"),
+    (["--env", "trench", "--config", "nope.yaml"], "does not exist"),
+    (["--env", "trench", "--resume"], "--out"),
+    (["--env", "trench", "--demos", "nope.npz"], "does not exist"),
+    (["--env", "moon"], "--env"),
+])
+def test_bad_input_is_one_line(argv, needle, capsys):
+    try:
+        code = train_main(argv)
+    except SystemExit as e:  # argparse errors
+        code = e.code
+    err = capsys.readouterr().err.strip()
+    assert code == 2
+    assert len(err.splitlines()) == 1 and needle in err
+
+
+def test_bad_config_key(tmp_path, capsys):
+    p = tmp_path / "bad.yaml"
+    p.write_text("bc:\n  epochz: 3\n")
+    assert train_main(["--env", "trench", "--config", str(p)]) == 2
+    err = capsys.readouterr().err
+    assert "bc.epochz" in err and len(err.strip().splitlines()) == 1
+
+
+def test_out_not_empty(tmp_path, capsys):
+    (tmp_path / "x").write_text("")
+    assert train_main(["--env", "trench", "--out", str(tmp_path)]) == 2
+    assert "not empty" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("algo", ["sac", "ppo"])
+def test_trains_end_to_end_and_productivity_loads_it(tmp_path, algo):
+    from agents.productivity import main as prod_main
+
+    run = tmp_path / "run"
+    over = {"algo": algo, "warmstart": "bc" if algo == "ppo" else "bc+demos"}
+    if algo == "ppo":
+        over["algo_kwargs"] = {"n_steps": 4, "batch_size": 4}
+    code = train_main(["--env", "trench", "--config", str(_tiny(tmp_path, **over)),
+                       "--out", str(run)])
+    assert code == 0
+    for name in ("config.yaml", "command.json", "command.txt", "status.json", "demos.npz",
+                 "warmstart.json", "warmstart_model.zip", "final_model.zip", "model.zip",
+                 "run.json", "learning_curve.json", "checkpoints/latest.json"):
+        assert (run / name).is_file(), name
+    meta = json.loads((run / "run.json").read_text())
+    assert meta["algo"] == algo and meta["env"] == "trench"
+    assert meta["env_config"]["objective"] == "length" and meta["steps"] >= 6
+    assert json.loads((run / "status.json").read_text())["state"] == "complete"
+    assert load_config(run / "config.yaml").algo == algo  # config.yaml reads back
+    ws = json.loads((run / "warmstart.json").read_text())
+    assert ws["bc"]["losses"][-1] < ws["bc"]["losses"][0]
+    out = tmp_path / "eval"
+    assert prod_main(["--policy", str(run), "--terrain", "flat", "--episodes", "1",
+                      "--max-cycles", "2", "--out", str(out)]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["objective"] == "length" and doc["episodes"][0]["cycles"] <= 2
+    # resume: continues from the newest checkpoint to a larger budget
+    assert train_main(["--env", "trench", "--resume", "--out", str(run),
+                       "--timesteps", "8"]) == 0
+    assert json.loads((run / "run.json").read_text())["steps"] >= 8
+
+
+def test_productivity_rejects_a_foreign_run(tmp_path, capsys):
+    from agents.productivity import main as prod_main
+
+    (tmp_path / "run.json").write_text(json.dumps({"algo": "sac", "env": "dig"}))
+    (tmp_path / "model.zip").write_bytes(b"")
+    assert prod_main(["--policy", str(tmp_path), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "trench" in err and len(err.strip().splitlines()) == 1
+
+
+def test_corrupt_demos_file(tmp_path, capsys):
+    bad = tmp_path / "demos.npz"
+    bad.write_bytes(b"\x00garbage")
+    assert train_main(["--env", "trench", "--demos", str(bad), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "corrupt" in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "r").exists()

@@ -19,12 +19,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from excav_gym.config_loader import from_dict, merge, to_dict
+from excav_gym.config_loader import from_dict, load_yaml, merge, to_dict
 from excav_gym.envs.config import TERRAIN_KINDS, EnvConfig
 from excav_gym.terrain_shapes import HELDOUT_SHAPES, TRAIN_FAMILIES, WIDE
+from excav_gym.validate import distinct_subset, finite, int_min, interval, nonneg, one_of, positive
 
 WIDE_ONLY = tuple(k for k in WIDE if k not in TERRAIN_KINDS)
-from excav_gym.validate import distinct_subset, finite, int_min, interval, nonneg, one_of, positive
 
 from_mapping = from_dict
 
@@ -313,22 +313,7 @@ class TrainConfig:
 def load(path: str | Path | None) -> TrainConfig:
     """The configuration in YAML file ``path`` over the defaults (``ValueError`` naming a
     missing/unreadable file or a bad key); ``None``: the defaults."""
-    import yaml
-
-    if path is None:
-        return TrainConfig()
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"config file {p} does not exist")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except (OSError, yaml.YAMLError) as err:
-        first = str(err).splitlines()[0] if str(err) else type(err).__name__
-        raise ValueError(f"config file {p} is not valid YAML: {first}") from None
-    try:
-        return from_mapping(TrainConfig, data)
-    except ValueError as err:
-        raise ValueError(f"config file {p}: {err}") from None
+    return load_yaml(TrainConfig, path)
 
 
 def dump(cfg: TrainConfig) -> str:

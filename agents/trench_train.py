@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from agents.config import BCConfig
-from excav_gym.config_loader import from_dict, merge, to_dict
+from excav_gym.config_loader import from_dict, load_yaml, merge, to_dict
 from excav_gym.envs.trench_cycle import TRENCH_KINDS, TrenchConfig
 from excav_gym.fileio import write_json_atomic, write_text_atomic
 from excav_gym.validate import int_min, one_of
@@ -147,21 +147,7 @@ class TrenchTrainConfig:
 
 def load_config(path: str | Path | None) -> TrenchTrainConfig:
     """``path`` (YAML) over the defaults; ``ValueError`` naming a bad file or key."""
-    import yaml
-
-    if path is None:
-        return TrenchTrainConfig()
-    p = Path(path)
-    if not p.is_file():
-        raise ValueError(f"config file {p} does not exist")
-    try:
-        data = yaml.safe_load(p.read_text())
-    except (OSError, yaml.YAMLError) as err:
-        raise ValueError(f"config file {p} is not valid YAML: {str(err).splitlines()[0]}") from None
-    try:
-        return from_dict(TrenchTrainConfig, data)
-    except (ValueError, TypeError) as err:
-        raise ValueError(f"config file {p}: {err}") from None
+    return load_yaml(TrenchTrainConfig, path)
 
 
 def dump(cfg: TrenchTrainConfig) -> str:

@@ -11,10 +11,12 @@ another. Values are checked by the dataclasses themselves (:mod:`excav_gym.valid
 from __future__ import annotations
 
 import dataclasses
+import os
 import types
 import typing
 from collections.abc import Mapping
 from functools import cache
+from pathlib import Path
 from typing import Any, TypeVar
 
 __all__ = ["from_dict", "merge", "to_dict"]
@@ -69,6 +71,27 @@ def from_dict(cls: type[T], data: Mapping[str, Any] | None, prefix: str = "") ->
             )
         kwargs[key] = _convert(hints[key], value, prefix + key)
     return cls(**kwargs)
+
+
+def load_yaml(cls: type[T], path: str | os.PathLike | None) -> T:
+    """The dataclass ``cls`` from the YAML file ``path`` over its defaults (``None``: the
+    defaults); a one-line ``ValueError`` naming a missing or unreadable file or a bad key."""
+    import yaml
+
+    if path is None:
+        return cls()
+    p = Path(path)
+    if not p.is_file():
+        raise ValueError(f"config file {p} does not exist")
+    try:
+        data = yaml.safe_load(p.read_text())
+    except (OSError, yaml.YAMLError) as err:
+        first = str(err).splitlines()[0] if str(err) else type(err).__name__
+        raise ValueError(f"config file {p} is not valid YAML: {first}") from None
+    try:
+        return from_dict(cls, data)
+    except (ValueError, TypeError) as err:
+        raise ValueError(f"config file {p}: {err}") from None
 
 
 def to_dict(cfg: Any) -> dict[str, Any]:

@@ -11,9 +11,9 @@ import argparse
 import sys
 
 from planners.compare.cli import add_arguments as add_compare_arguments
-from planners.reproduce.cli import add_arguments as add_reproduce_arguments
 from planners.methods import METHODS, MethodUnavailable, get_method
 from planners.objectives import OBJECTIVES
+from planners.reproduce.cli import add_arguments as add_reproduce_arguments
 from planners.threads import ENV_VAR
 
 EXIT_OK, EXIT_BAD_REQUEST, EXIT_NOT_FOUND = 0, 2, 3

@@ -86,13 +86,11 @@ def test_numpy_policy_rejects_unknown_layers():
 
 
 def test_algo_registry_is_the_one_detector():
-    from stable_baselines3 import SAC
-
-    from agents.algos import ALGOS, FAMILY, algo_class, algo_kind, algo_name, registry
-
     import importlib.util
 
-    from agents.algos import CONTRIB
+    from stable_baselines3 import SAC
+
+    from agents.algos import ALGOS, CONTRIB, FAMILY, algo_class, algo_kind, algo_name, registry
 
     have = [a for a in ALGOS if a not in CONTRIB or importlib.util.find_spec("sb3_contrib")]
     assert sorted(registry().values()) == sorted(have)  # sb3-contrib's when installed

@@ -143,7 +143,7 @@ def markdown(rows: list[dict]) -> str:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m agents.stats",
-        description="IQM and stratified-bootstrap 95%% CI over the evaluations of several "
+        description="IQM and stratified-bootstrap 95 % CI over the evaluations of several "
                     "run folders (one per seed).")
     p.add_argument("runs", nargs="+", type=Path, help="run folders (evaluation/results.json)")
     p.add_argument("--out", type=Path, default=None, help="write the table (JSON + .md)")

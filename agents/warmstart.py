@@ -66,9 +66,10 @@ def pretrain_critic(model, steps: int, batch_size: int) -> None:
     if steps <= 0:
         return
     if not hasattr(model, "_logger"):  # train() logs; a model that never learned has none
-        from stable_baselines3.common.logger import configure
+        from stable_baselines3.common.logger import Logger
 
-        model.set_logger(configure(None, []))
+        # a logger with no output (configure(None, ...) would make a /tmp/SB3-<date> folder)
+        model.set_logger(Logger(folder=None, output_formats=[]))
     opt = model.actor.optimizer
     opt.step = lambda *args, **kwargs: None  # instance attribute shadows the method
     try:

@@ -491,3 +491,23 @@ def test_anchor_holds_the_actor_near_its_start():
     assert held < 0.2 * free, (held, free)
     with pytest.raises(ValueError, match="bc.anchor=-1.0 is invalid"):
         from_mapping(TrainConfig, {"bc": {"anchor": -1}})
+
+
+def test_pretrain_critic_leaves_no_logger_folder_behind(tmp_path, monkeypatch) -> None:
+    """A model that never learned gets an output-less logger, not SB3's temp-folder one."""
+    import gymnasium as gym
+    from stable_baselines3 import TD3
+
+    from agents.warmstart import pretrain_critic
+
+    monkeypatch.setenv("SB3_LOGDIR", str(tmp_path / "sb3"))  # where configure(None) would write
+    env = gym.make("Pendulum-v1")
+    model = TD3("MlpPolicy", env, learning_starts=0, verbose=0, seed=0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(64):
+        a = env.action_space.sample()
+        nxt, r, term, trunc, _ = env.step(a)
+        model.replay_buffer.add(obs, nxt, a, r, term, [{}])
+        obs = nxt
+    pretrain_critic(model, 3, 16)
+    assert not (tmp_path / "sb3").exists()

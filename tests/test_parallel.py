@@ -4,6 +4,7 @@ backends, and a one-node Ray cluster started here and used by address."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
 import os
 import shutil
@@ -21,7 +22,8 @@ TINY_COMPARE = ["compare", "--table", "1", "--starts", "1", "--three-phase-grid"
                 "--conditions", "x0.8_z0_k1 x0.6_z0_k1", "--figure", "x0.8_z0_k1",
                 "--no-progress"]
 TIMINGS = ("wall_time_s", "solve_time_s", "figure")
-
+_HAS_RAY = importlib.util.find_spec("ray") is not None
+"""The base install has no Ray: the address check then never runs (the backend check first)."""
 
 def _square(x: int) -> int:
     return x * x + _OFFSET
@@ -95,7 +97,7 @@ def test_planner_sweeps_report_bad_backends_in_one_line(command, capsys, monkeyp
     cases = [(["--backend", "dask"], "error: --backend 'dask' is invalid; allowed: process, ray"),
              (["--ray-address", "h:1"], "error: --ray-address needs --backend ray"),
              (["--backend", "ray", "--ray-address", f"127.0.0.1:{_free_port()}"],
-              "no Ray cluster answers there")]
+              "no Ray cluster answers there" if _HAS_RAY else "--backend ray needs the package")]
     for extra, msg in cases:
         assert main([*command, "--out", "/nonexistent/never", *extra]) == 2
         err = capsys.readouterr().err.strip()

@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from planners.backends import add_backend_arguments, check_backend_arguments
+from planners.backends import add_sweep_arguments, check_backend_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -17,7 +17,6 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="1: length, three-phase vs one-stage; 2: time, two-stage vs one-stage")
     p.add_argument("--starts", type=int, default=5,
                    help="initial trajectories per condition (default 5)")
-    p.add_argument("--workers", type=int, default=2, help="processes (1 = in-process)")
     p.add_argument("--out", default="results/compare", help="results folder")
     p.add_argument("--figure", default=None,
                    help="condition to draw (NAME like x0.8_z0_k3, or X,Z,K); default x0.8_z0_k3")
@@ -27,10 +26,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kbf-width", type=float, default=0.25, help="K_bf range is (K, K + width)")
     p.add_argument("--vmax", type=float, default=None, help="joint velocity cap (rad/s)")
     p.add_argument("--three-phase-grid", default="default", help="default | wide | small")
-    p.add_argument("--resume", action="store_true",
-                   help="reuse finished condition files of an identical configuration")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_backend_arguments(p)
+    add_sweep_arguments(p, "reuse finished condition files of an identical configuration")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
@@ -39,8 +35,6 @@ def run_from_args(args: argparse.Namespace) -> int:
     from planners.compare.markdown import markdown
     from planners.compare.run import compare
 
-    if args.workers < 1:
-        raise ValueError(f"--workers {args.workers} is invalid: it must be >= 1")
     check_backend_arguments(args)
     cfg = CompareConfig(table=args.table, starts=args.starts, seed=args.seed,
                         kbf_width=args.kbf_width, vmax=args.vmax,

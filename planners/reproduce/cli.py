@@ -5,14 +5,13 @@ from __future__ import annotations
 
 import argparse
 
-from planners.backends import add_backend_arguments, check_backend_arguments
+from planners.backends import add_sweep_arguments, check_backend_arguments
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true",
                    help="a small subset (about a minute on two cores; CI)")
     p.add_argument("--out", default="docs/results/paper", help="results folder")
-    p.add_argument("--workers", type=int, default=2, help="processes (1 = in-process)")
     p.add_argument("--parts", default=None,
                    help="comma-separated subset of table1,table2,narrow,sensitivity,kbf (default all)")
     p.add_argument("--conditions", default=None,
@@ -28,18 +27,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="Section V-A trials per K_bf level (default 20)")
     p.add_argument("--kbf-levels", default=None, help="V-A K_bf levels, e.g. 1,1.5,2,2.5,3,3.5")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--resume", action="store_true",
-                   help="reuse finished tasks (DIR/parts) of an identical configuration")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    add_backend_arguments(p)
+    add_sweep_arguments(p, "reuse finished tasks (DIR/parts) of an identical configuration")
 
 
 def run_from_args(args: argparse.Namespace) -> int:
     from planners.reproduce.config import ReproduceConfig
     from planners.reproduce.run import reproduce
 
-    if args.workers < 1:
-        raise ValueError(f"--workers {args.workers} is invalid: it must be >= 1")
     check_backend_arguments(args)
     kw = {}
     if args.parts:

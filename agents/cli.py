@@ -134,12 +134,36 @@ def _split_env(argv: list[str]) -> tuple[str, list[str]]:
     return env, rest
 
 
+def _run_env(rest: list[str]) -> str | None:
+    """The job a run folder was trained by (``run.json``'s ``env``), for ``--resume --out
+    DIR`` without ``--env``; ``None`` when the folder does not say."""
+    import json
+    from pathlib import Path
+
+    out = None
+    for i, arg in enumerate(rest):
+        if arg == "--out" and i + 1 < len(rest):
+            out = rest[i + 1]
+        elif arg.startswith("--out="):
+            out = arg.split("=", 1)[1]
+    path = Path(out) / "run.json" if out else None
+    if path is None or not path.is_file():
+        return None
+    try:
+        env = json.loads(path.read_text()).get("env")
+    except (OSError, ValueError):
+        return None
+    return env if env in JOBS else None
+
+
 def main(argv=None) -> int:
     """Dispatch on ``--env`` (:data:`JOBS`)."""
     import importlib
 
     argv = list(sys.argv[1:] if argv is None else argv)
     env, rest = _split_env(argv)
+    if "--resume" in rest and not any(a == "--env" or a.startswith("--env=") for a in argv):
+        env = _run_env(rest) or env
     if env not in JOBS:
         print(f"train.py: error: argument --env: invalid choice: {env!r} (choose from "
               f"{', '.join(map(repr, JOBS))})", file=sys.stderr)

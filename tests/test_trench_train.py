@@ -121,3 +121,27 @@ def test_corrupt_demos_file(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "corrupt" in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "r").exists()
+
+
+def test_resume_picks_the_job_from_the_run_folder(tmp_path, monkeypatch):
+    """``train.py --resume --out DIR`` without ``--env`` continues a trench run as one
+    (its ``run.json`` says ``env: trench``); a folder that does not say stays ``dig``."""
+    import agents.cli as cli
+
+    (tmp_path / "run.json").write_text(json.dumps({"env": "trench"}))
+    assert cli._run_env(["--resume", "--out", str(tmp_path)]) == "trench"
+    assert cli._run_env([f"--out={tmp_path}", "--resume"]) == "trench"
+    assert cli._run_env(["--resume", "--out", str(tmp_path / "none")]) is None
+    seen = []
+    monkeypatch.setitem(cli.JOBS, "trench", "tests.test_trench_train:_record_job")
+    monkeypatch.setattr(__import__("tests.test_trench_train", fromlist=["x"]), "_SEEN", seen)
+    assert cli.main(["--resume", "--out", str(tmp_path)]) == 0
+    assert seen and seen[0][1] == "train.py --env trench"
+
+
+_SEEN: list = []
+
+
+def _record_job(argv, prog):
+    _SEEN.append((argv, prog))
+    return 0

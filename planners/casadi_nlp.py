@@ -31,6 +31,19 @@ constraint of this NLP (tracked by an iteration callback), reported as not conve
 Without rule 5 the same NLP converges in 40-80 iterations. Experimental: ``--solver
 ipopt``; SLSQP stays the default.
 
+Tried on the paper's 12 time-objective conditions (2026-12-17, single start, seed 0; none
+met IPOPT's own test on more than 1 of 12, so none was kept): the exact Hessian (reaches
+T ~ 3.4 s by iteration ~25, then the multipliers and the regularisation blow up); rule 5 as
+``margin <= relax(height above the surface)`` instead of the gate (9/12 dense-check
+successes, all at the iteration cap); smooth continuous-time forms of rules 4, 5, 8
+(turn rate ``cross(v, a) / |v|^2 <= 0``, heading rate ``sum(qdot) >= 0``): 4/12; one
+duration with uniform intervals (``|d1| <= vmax h``, ``|d2| <= amax h^2``): 10/12 pairwise,
+6/12 continuous; ``SMOOTH_DEPTH`` 10x wider, ``mu_strategy`` monotone, no NLP scaling:
+6-10/12, all at the cap. Even with every rule removed (K_bf band, limits, clearance only)
+the uniform-interval NLP needs 46-134 iterations with steps of norm up to 1e5, so the
+swept-volume / limit part is itself badly conditioned for IPOPT, not only rule 5. CasADi
+``expand`` (SX) needs the spline's linear solve in SX: 10x slower per iteration here.
+
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,
 ``cross(a, b) = a_r b_z - a_z b_r``.
 """

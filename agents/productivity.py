@@ -13,7 +13,10 @@ a model whose observation/action spaces differ from the env's is an error). Epis
 seed ``S + i``. Writes ``DIR/results.json`` (``episodes``: seed, cycles, total_time,
 removed_volume, cost, success, and the per-cycle records; ``summary``: success_rate,
 mean_cycles, mean_total_time, mean_cost), ``DIR/results.md`` and, with ``--figure``, the
-profile after each dig of the first episode (``DIR/profiles.png``).
+profile after each dig of the first episode (``DIR/profiles.png``). ``--executor
+RUN_DIR`` digs every cycle with a policy trained in ``UR5Dig-v0`` (a ``python train.py``
+run folder; :mod:`agents.dig_executor`) instead of the planner + tracker; each cycle's
+``decide_s`` is the executor's decision time (its solves and every action).
 """
 
 from __future__ import annotations
@@ -90,6 +93,7 @@ def run_episode(env, policy, seed: int, keep_profiles: bool = False) -> dict:
             "move_time", "removed_volume", "collected_volume", "spilled_volume",
             "dumped_volume", "cost", "region_above_volume", "volume_error")})
         rec[-1]["plan_time_s"] = float(u.last_cycle.plan_time_s)
+        rec[-1]["decide_s"] = float(u.last_cycle.decide_s)
         rec[-1]["wall_s"] = float(u.last_cycle.wall_s)
         if keep_profiles:
             profiles.append(u.profile_line(xs).tolist())
@@ -113,12 +117,16 @@ def summarise(episodes: list[dict]) -> dict:
             "success_rate": float(np.mean([e["success"] for e in episodes])) if episodes else 0.0,
             "mean_cycles": mean("cycles"), "mean_total_time": mean("total_time"),
             "mean_cost": mean("cost"), "mean_removed_volume": mean("removed_volume"),
+            "mean_decide_s_per_cycle": float(np.mean([c["decide_s"] for e in episodes
+                                                      for c in e["per_cycle"]]))
+            if episodes else 0.0,
             "mean_cost_per_cycle": float(np.mean([e["cost"] / max(e["cycles"], 1)
                                                   for e in episodes])) if episodes else 0.0}
 
 
 def markdown(args, episodes: list[dict], summary: dict) -> str:
-    lines = [f"# Productivity test: policy `{args.policy}`, terrain `{args.terrain}`", "",
+    lines = [f"# Productivity test: policy `{args.policy}`, terrain `{args.terrain}`, "
+             f"executor `{args.executor}`", "",
              f"Paper (Section V-D): {PAPER_CYCLES} digs, K_bf = 3, joint speed <= 0.3 rad/s.", "",
              "| seed | kind | cycles | total time (s) | removed (m^3) | cost | success |",
              "|---:|---|---:|---:|---:|---:|---|"]
@@ -129,7 +137,8 @@ def markdown(args, episodes: list[dict], summary: dict) -> str:
     s = summary
     lines += ["", f"Success rate {s['success_rate']:.2f}; mean cycles {s['mean_cycles']:.2f} "
               f"(paper {PAPER_CYCLES}); mean total time {s['mean_total_time']:.1f} s; mean cost "
-              f"{s['mean_cost']:.3f} ({s['mean_cost_per_cycle']:.4f} per cycle).", ""]
+              f"{s['mean_cost']:.3f} ({s['mean_cost_per_cycle']:.4f} per cycle); the dig "
+              f"executor's decision time {s['mean_decide_s_per_cycle']:.3f} s per cycle.", ""]
     if episodes:
         lines += ["Cycles of the first episode:", "",
                   "| # | entry x (m) | K_bf req. | K_bf swept | dig | cycle time (s) | dig (s) | "
@@ -186,6 +195,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="heuristic: never enter nearer than region start + RUNWAY m, so the "
                         "soil a dig pushes ahead lands beyond the region (0: no floor)")
     p.add_argument("--figure", action="store_true", help="plot the first episode's profiles")
+    p.add_argument("--executor", default="planner",
+                   help="who digs each cycle: 'planner' (plan + track, default) or a dig run "
+                        "folder of python train.py (RUN_DIR[:warmstart_model.zip]): the "
+                        "learned executor")
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes {args.episodes} is invalid: it must be >= 1")
@@ -198,8 +211,11 @@ def main(argv: list[str] | None = None) -> int:
         config = dict((meta or {}).get("env_config") or {})
         args.objective = args.objective or config.get("objective", "time")
         config["objective"] = args.objective
+        from agents.dig_executor import load_executor
+
+        executor = load_executor(args.executor)
         env = gym.make("ExcavGym/UR5Trench-v0", terrain=args.terrain, max_cycles=args.max_cycles,
-                       config=config)
+                       config=config, executor=executor)
         policy = load_policy(args.policy, env, runway=args.runway)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
@@ -218,6 +234,7 @@ def main(argv: list[str] | None = None) -> int:
     from excav_gym.fileio import atomic_write
 
     doc = {"policy": args.policy, "terrain": args.terrain, "objective": args.objective,
+           "executor": args.executor,
            "runway": args.runway if args.policy == "heuristic" else None,
            "episodes": episodes, "summary": summary,
            "wall_s": time.perf_counter() - t0}

@@ -243,6 +243,8 @@ class CycleResult:
     kbf: float
     entry_x: float
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    decide_s: float = 0.0
+    """Wall time (s) of the dig executor's ``act`` calls this cycle (solves included)."""
 
 
 class CycleRunner:
@@ -250,7 +252,7 @@ class CycleRunner:
 
     def __init__(self, cfg: TrenchConfig, env_config=None, expert_config=None,
                  render_mode: str | None = None, render_width: int = 320,
-                 render_height: int = 240) -> None:
+                 render_height: int = 240, executor=None) -> None:
         from agents.config import ExpertConfig
         from agents.expert import PlannerExpert
         from excav_gym.envs.dig_env import UR5DigEnv
@@ -264,6 +266,10 @@ class CycleRunner:
         ecfg = replace(ecfg, objective=cfg.objective, n_starts=cfg.n_starts,
                        max_iter=cfg.max_iter, entry_offsets=tuple(cfg.entry_offsets))
         self.expert = PlannerExpert(u, ecfg)
+        self.executor = self.expert if executor is None else executor
+        """Who digs: ``act(obs, new_episode)``, ``phase`` (``"lift"`` after ``act`` on a new
+        episode: no dig possible), ``plan_time_s``; the expert, or a learned dig policy
+        (:class:`agents.dig_executor.PolicyExecutor`)."""
         self.arm, self.robot = u.arm, u.robot
         self.vmax = np.asarray(self.robot.vmax, dtype=float)
         self.amax = float(self.robot.acceleration_limit)
@@ -350,7 +356,8 @@ class CycleRunner:
         c = self.cfg
         w0 = time.perf_counter()
         path: list = []
-        plan_t0 = self.expert.plan_time_s
+        ex = self.executor
+        plan_t0 = ex.plan_time_s
         target = (max(kbf - c.kbf_band - self.expert.cfg.kbf_margin, 0.0),
                   kbf + c.kbf_band + self.expert.cfg.kbf_margin)
         try:
@@ -361,9 +368,11 @@ class CycleRunner:
         u = self.inner
         u.task.set_dig(self.heightmap(), self.params, target, q_start, start)
         obs, _ = u.reset(seed=int(seed))
-        a = self.expert.act(obs, new_episode=True)
-        if self.expert.phase == "lift":  # no feasible plan: nothing is dug
-            return self._infeasible("no_plan", entry_x, kbf, w0, plan_t0)
+        d0 = time.perf_counter()
+        a = ex.act(obs, new_episode=True)
+        decide = time.perf_counter() - d0
+        if ex.phase == "lift":  # no feasible plan: nothing is dug
+            return self._infeasible("no_plan", entry_x, kbf, w0, plan_t0, decide)
         costs = np.zeros(8)
         spilled = 0.0
         steps = 0
@@ -376,7 +385,9 @@ class CycleRunner:
             path.append(u._pose.tip_world)
             if term or trunc:
                 break
-            a = self.expert.act(obs)
+            d0 = time.perf_counter()
+            a = ex.act(obs)
+            decide += time.perf_counter() - d0
         collected = float(self.soil.held_volume)
         self.q = u.joint_positions()
         t_dig = steps * self.dt
@@ -407,14 +418,14 @@ class CycleRunner:
         return CycleResult(True, info.get("terminated_reason", ""), costs,
                            t_approach + t_dig + t_moves, t_dig, t_approach + t_moves,
                            collected, spilled, dumped, steps,
-                           self.expert.plan_time_s - plan_t0, time.perf_counter() - w0,
-                           float(info.get("kbf", 0.0)), entry_x, np.asarray(path))
+                           ex.plan_time_s - plan_t0, time.perf_counter() - w0,
+                           float(info.get("kbf", 0.0)), entry_x, np.asarray(path), decide)
 
-    def _infeasible(self, reason, entry_x, kbf, w0, plan_t0) -> CycleResult:
+    def _infeasible(self, reason, entry_x, kbf, w0, plan_t0, decide=0.0) -> CycleResult:
         return CycleResult(False, reason, np.zeros(8), self.cfg.infeasible_time, 0.0,
                            self.cfg.infeasible_time, 0.0, 0.0, 0.0, 0,
-                           self.expert.plan_time_s - plan_t0, time.perf_counter() - w0, kbf,
-                           entry_x)
+                           self.executor.plan_time_s - plan_t0, time.perf_counter() - w0, kbf,
+                           entry_x, decide_s=decide)
 
     def render(self):
         """The inner env's camera image (``rgb_array``) with the PyBullet arm teleported to

@@ -83,7 +83,9 @@ class UR5TrenchEnv(gym.Env):
     pixels; one frame per cycle, so ``gymnasium.wrappers.RecordVideo`` works). Keyword
     arguments: ``terrain``, ``region``, ``target_height``, ``max_cycles`` (the
     DESIGN interface) and ``config`` (a :class:`TrenchConfig` or a dict of its fields;
-    the four override it). :meth:`action_for` maps physical ``(entry_x, K_bf)`` to an
+    the four override it); ``executor``: who digs each cycle (default ``None``: the
+    planner expert; or a learned dig policy, :func:`agents.dig_executor.load_executor`).
+    :meth:`action_for` maps physical ``(entry_x, K_bf)`` to an
     action; :meth:`profile_line` gives the terrain along the plane (for plots).
     """
 
@@ -93,7 +95,7 @@ class UR5TrenchEnv(gym.Env):
                  region: tuple[float, float] | None = None,
                  target_height: float | None = None, max_cycles: int | None = None,
                  config: TrenchConfig | dict | None = None, render_width: int = 320,
-                 render_height: int = 240) -> None:
+                 render_height: int = 240, executor: Any = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid; allowed: None, "
                              + ", ".join(map(repr, self.metadata["render_modes"])))
@@ -109,7 +111,7 @@ class UR5TrenchEnv(gym.Env):
         self.cfg = cfg = replace(cfg, **over) if over else cfg
         self.kinds, self.fixed = parse_trench_terrain(terrain)
         self.runner = CycleRunner(cfg, render_mode=render_mode, render_width=render_width,
-                                  render_height=render_height)
+                                  render_height=render_height, executor=executor)
         if self.fixed is not None:
             self.fixed = self.runner.inner.task.grid.resample(self.fixed)
         self._template = self.runner.inner.grid.template()

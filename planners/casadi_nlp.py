@@ -41,7 +41,9 @@ duration with uniform intervals (``|d1| <= vmax h``, ``|d2| <= amax h^2``): 10/1
 6/12 continuous; ``SMOOTH_DEPTH`` 10x wider, ``mu_strategy`` monotone, no NLP scaling:
 6-10/12, all at the cap. Even with every rule removed (K_bf band, limits, clearance only)
 the uniform-interval NLP needs 46-134 iterations with steps of norm up to 1e5, so the
-swept-volume / limit part is itself badly conditioned for IPOPT, not only rule 5. CasADi
+swept-volume / limit part is itself badly conditioned for IPOPT, not only rule 5. A
+length regulariser on the time objective (``+ w * sum |dq|^2``, w = 0.01 / 0.1) did not
+help either (7-9/12, at the cap). CasADi
 ``expand`` (SX) needs the spline's linear solve in SX: 10x slower per iteration here.
 
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,

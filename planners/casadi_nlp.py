@@ -43,7 +43,19 @@ duration with uniform intervals (``|d1| <= vmax h``, ``|d2| <= amax h^2``): 10/1
 the uniform-interval NLP needs 46-134 iterations with steps of norm up to 1e5, so the
 swept-volume / limit part is itself badly conditioned for IPOPT, not only rule 5. A
 length regulariser on the time objective (``+ w * sum |dq|^2``, w = 0.01 / 0.1) did not
-help either (7-9/12, at the cap). CasADi
+help either (7-9/12, at the cap).
+
+Where the trouble is (length objective, exact Hessian, 6 of the 12 conditions, constraint
+groups switched off one at a time): only start + limits: 18-26 iterations; + K_bf: 15-19;
++ K_bf + clearance: 26-87; every group but rules 4 and 8: 24-39 and 5/6 pass the dense
+check (rules 4 and 8 included); every group: at the 150 cap. With L-BFGS every case is 2-5x
+slower. Rules 4 and 8 are the optimizer's pairwise rows ``cross(u_i, u_i+1) <= tol`` with a
+strictly clockwise margin (``tol < 0``): on the straight stretches a short path wants, all
+30 rows of each are active at once, more than the 27 variables, so the multipliers are not
+unique (LICQ fails). A non-strict tolerance (``tol = 0`` or ``5e-4`` for both) brings every
+group to 6/6 dense-check passes, still at 31-150 iterations: rule 5 and the clearance rows
+are near-active on long stretches too. An aggregation of those rows (one smooth max per
+segment) is the next thing to try. CasADi
 ``expand`` (SX) needs the spline's linear solve in SX: 10x slower per iteration here.
 
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,

@@ -55,7 +55,11 @@ strictly clockwise margin (``tol < 0``): on the straight stretches a short path 
 unique (LICQ fails). A non-strict tolerance (``tol = 0`` or ``5e-4`` for both) brings every
 group to 6/6 dense-check passes, still at 31-150 iterations: rule 5 and the clearance rows
 are near-active on long stretches too. An aggregation of those rows (one smooth max per
-segment) is the next thing to try. CasADi
+segment) is the next thing to try. Tried: rules 4 and 8 as one log-sum-exp row per
+segment (sharpness 20 on margins / 0.01) with ``tol = 0``: length 6/6 at 21-48 iterations,
+but still 1-5 s per solve here (MX evaluation, ~30-60 ms per iteration on a loaded machine,
+against SLSQP's 0.26 s); rule 5 aggregated the same way: 150 (cap); the time objective
+with rules 4/8 aggregated: 1/6 at the cap. CasADi
 ``expand`` (SX) needs the spline's linear solve in SX: 10x slower per iteration here.
 
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,

@@ -8,9 +8,11 @@ One :meth:`CycleRunner.run` is one excavation cycle on the current soil:
 2. **dig** (PyBullet) - an inner :class:`~excav_gym.envs.dig_env.UR5DigEnv` is reset on
    the terrain *as it is now* (so the swept volume, ``K_bf``, the rules and "in the soil"
    are measured against the terrain at the start of this dig, as the paper re-measures
-   the height map before every dig) and :class:`agents.expert.PlannerExpert` plans the
-   dig with the one-stage planner for the requested ``K_bf`` and tracks it in PyBullet
-   (approach line, planned path, lift out of the soil), exactly as in ``UR5Dig-v0``;
+   the height map before every dig) and the executor digs: by default
+   :class:`agents.expert.PlannerExpert` plans the dig with the one-stage planner for the
+   requested ``K_bf`` and tracks it in PyBullet (approach line, planned path, lift out of
+   the soil), exactly as in ``UR5Dig-v0``; or a learned ``UR5Dig-v0`` policy
+   (``executor=``, :mod:`agents.dig_executor`);
    the inner episode ends when the bucket leaves the soil (or fails: joint limit,
    clearance, arm contact, time limit);
 3. **lift, swing, dump, return** (kinematic) - joint-space straight lines at the joint

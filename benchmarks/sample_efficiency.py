@@ -74,6 +74,7 @@ def summarise(runs: list[dict], timesteps: int) -> list[dict]:
         rows.append({
             "mode": m, "seeds": [r["seed"] for r in rs],
             "steps_to_80": [r["steps_to_80"] for r in rs], "median_steps_to_80": med,
+            "timesteps": [int(r.get("timesteps", timesteps)) for r in rs],
             "reached": f"{len(reached)}/{len(rs)}",
             "final_success": float(np.mean([r["curve"][-1]["success_rate"] for r in rs])),
             "best_success": float(np.mean([max(p["success_rate"] for p in r["curve"]) for r in rs])),
@@ -101,15 +102,18 @@ def markdown(rows: list[dict]) -> str:
                 " (lower bound: scratch never reached 80%)"
                 if r["speedup_kind"] == "lower bound" else "")
         med = "" if r["median_steps_to_80"] is None else f"{r['median_steps_to_80']:.0f}"
-        out.append(f"| {r['mode']} | {r['seeds']} | {r['steps_to_80']} | {med} | {r['reached']} "
+        steps = ", ".join(str(v) if v is not None else f"not in {n}" for v, n in
+                          zip(r["steps_to_80"], r.get("timesteps", [None] * len(r["seeds"]))))
+        out.append(f"| {r['mode']} | {r['seeds']} | {steps} | {med} | {r['reached']} "
                    f"| {r['best_success']:.0%} | {r['final_success']:.0%} "
                    f"| {fmt(r['final_success_stats'], percent=True)} | {sp} | {r['wall_s']:.0f} |")
     return "\n".join(out)
 
 
 def run_entry(run_dir: Path) -> dict:
-    """The benchmark's record of a finished ``train.py`` run folder (its config, learning
-    curve and, for modes that use them, its demonstration steps)."""
+    """The benchmark's record of a ``train.py`` run folder (its config, learning curve and,
+    for modes that use them, its demonstration steps); ``timesteps`` is what it ran (a
+    stopped run: its status's steps, not its budget)."""
     from agents import demos as demos_mod
     from agents.config import load
     from agents.warmstart import get
@@ -120,12 +124,18 @@ def run_entry(run_dir: Path) -> dict:
         curve = json.loads((run_dir / "learning_curve.json").read_text())
         status = json.loads((run_dir / "status.json").read_text())
     except (OSError, ValueError) as err:
-        raise ValueError(f"{run_dir} is not a finished run folder ({err})") from None
+        raise ValueError(f"{run_dir} is not a run folder ({err})") from None
     extra = 0
     if get(cfg.warmstart, cfg.algo).needs_demos:
         extra = demos_mod.load(run_dir / "demos.npz").steps_used
     rl = steps_to(curve)
-    return {"mode": cfg.warmstart, "seed": cfg.seed, "timesteps": cfg.timesteps,
+    # a run stopped early (status "interrupted") counts the steps it reached, so a scratch
+    # run that never got to 80 % bounds the ratio by what it really tried
+    done = status.get("state") == "complete"
+    reached = int(cfg.timesteps if done else max(int(status.get("steps", 0)),
+                                                  int(curve[-1]["steps"]) if curve else 0))
+    return {"mode": cfg.warmstart, "seed": cfg.seed, "timesteps": reached,
+            "planned_timesteps": cfg.timesteps, "complete": done,
             "run": str(run_dir), "curve": curve, "rl_steps_to_80": rl, "demo_steps": extra,
             "steps_to_80": None if rl is None else rl + extra,
             "wall_s": float(status.get("wall_s", 0.0))}

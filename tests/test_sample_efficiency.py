@@ -72,8 +72,16 @@ def test_run_entry_reads_a_run_folder(tmp_path):
     e = se.run_entry(d)
     assert (e["mode"], e["seed"], e["timesteps"]) == ("none", 3, 200_000)
     assert e["steps_to_80"] == 150_000 and e["demo_steps"] == 0 and e["wall_s"] == 12.5
+    # a run stopped early counts the steps it reached, not its budget (the scratch bound)
+    write_json_atomic(d / "status.json", {"state": "interrupted", "steps": 131_072, "wall_s": 9.0})
+    e = se.run_entry(d)
+    assert e["timesteps"] == 150_000 and e["planned_timesteps"] == 200_000 and not e["complete"]
+    write_json_atomic(d / "learning_curve.json", _curve((0, 0.0), (130_000, 0.1)))
+    e = se.run_entry(d)
+    assert e["timesteps"] == 131_072 and e["steps_to_80"] is None
+    (row,) = se.summarise([e], 200_000)
     (d / "status.json").unlink()
-    with pytest.raises(ValueError, match="is not a finished run folder"):
+    with pytest.raises(ValueError, match="is not a run folder"):
         se.run_entry(d)
 
 

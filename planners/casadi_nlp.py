@@ -59,7 +59,12 @@ segment) is the next thing to try. Tried: rules 4 and 8 as one log-sum-exp row p
 segment (sharpness 20 on margins / 0.01) with ``tol = 0``: length 6/6 at 21-48 iterations,
 but still 1-5 s per solve here (MX evaluation, ~30-60 ms per iteration on a loaded machine,
 against SLSQP's 0.26 s); rule 5 aggregated the same way: 150 (cap); the time objective
-with rules 4/8 aggregated: 1/6 at the cap. CasADi
+with rules 4/8 aggregated: 1/6 at the cap. It reaches T = 3.36 s (inf_pr 0) by
+iteration ~50 and then stalls on dual infeasibility. A time-optimal plan saturates the
+joint velocity/acceleration rows at many samples at once (93 + 93 rows, 27 variables), the
+same LICQ failure. The velocity and acceleration rows folded the same way, one
+log-sum-exp row per segment (sharpness 100): 4/6 pass, all at the cap, with T of 3.4-11.8 s
+(the best feasible iterate is an early one). CasADi
 ``expand`` (SX) needs the spline's linear solve in SX: 10x slower per iteration here.
 
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,

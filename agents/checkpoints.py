@@ -4,7 +4,8 @@ Every file goes through :func:`excav_gym.fileio.atomic_write` (a temporary file 
 place), so an interrupted write never leaves a truncated checkpoint; the manifest
 ``checkpoints/latest.json`` is replaced last and names the newest complete checkpoint.
 :func:`latest` validates it (``ValueError`` naming a missing or corrupt file), which is
-what ``--resume`` reads.
+what ``--resume`` reads. :func:`new_run_dir`, :func:`check_resumable` and
+:func:`check_fresh` are the run-folder rules every training job shares.
 """
 
 from __future__ import annotations
@@ -95,3 +96,31 @@ def latest(run_dir: Path) -> dict:
         if len(head) < 2 or head[:1] != b"\x80":  # a pickle (protocol >= 2) starts so
             raise ValueError(f"checkpoint replay buffer {replay} is corrupt")
     return {**entry, "steps": steps, "model": model, "replay": replay}
+
+
+def new_run_dir(name: str, root: Path = Path("runs")) -> Path:
+    """A run folder ``root/name-<date>-<time>`` that does not exist yet (``-1``, ``-2``, ...
+    appended when it does)."""
+    base = root / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+    d, k = base, 1
+    while d.exists():
+        d, k = Path(f"{base}-{k}"), k + 1
+    return d
+
+
+def check_resumable(out: Path | None) -> Path:
+    """``out`` when ``--resume`` can continue it; ``ValueError`` (one line) otherwise."""
+    if out is None:
+        raise ValueError("--resume needs --out RUN_DIR (the run folder to continue)")
+    if not (out / "config.yaml").is_file():
+        raise ValueError(f"cannot resume {out}: it is not a run folder (no config.yaml)")
+    return out
+
+
+def check_fresh(run_dir: Path) -> Path:
+    """``run_dir`` when a new run may be written there (absent or empty)."""
+    if run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
+        raise ValueError(f"output folder {run_dir} already exists and is not empty: use "
+                         "--resume to continue it, or a new --out")
+    return run_dir
+

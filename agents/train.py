@@ -32,7 +32,14 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.checkpoints import latest, save_checkpoint, save_model
+from agents.checkpoints import (
+    check_fresh,
+    check_resumable,
+    latest,
+    new_run_dir,
+    save_checkpoint,
+    save_model,
+)
 from agents.config import TrainConfig, dump
 from agents.config import load as load_config
 from excav_gym.fileio import write_json_atomic, write_text_atomic
@@ -53,35 +60,24 @@ class Plan:
 
 # --------------------------------------------------------------------- prepare
 def default_run_dir(cfg: TrainConfig, root: Path = Path("runs")) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    base = root / f"{cfg.algo}-{cfg.warmstart}-seed{cfg.seed}-{stamp}"
-    d, k = base, 1
-    while d.exists():
-        d, k = Path(f"{base}-{k}"), k + 1
-    return d
+    return new_run_dir(f"{cfg.algo}-{cfg.warmstart}-seed{cfg.seed}", root)
 
 
 def prepare(cfg: TrainConfig, out: Path | None, resume: bool, command=()) -> Plan:
     """Check the request; raises :class:`UsageError` naming the problem."""
     if resume:
-        if out is None:
-            raise UsageError("--resume needs --out RUN_DIR (the run folder to continue)")
-        if not (out / "config.yaml").is_file():
-            raise UsageError(f"cannot resume {out}: it is not a run folder (no config.yaml)")
         try:
-            ckpt = latest(out)
+            ckpt = latest(check_resumable(out))
         except ValueError as err:
             raise UsageError(str(err)) from None
         demo_path = out / "demos.npz" if (out / "demos.npz").is_file() else None
         if demo_path is not None:
             _check_demos(demo_path)
         return Plan(cfg, out, ckpt, demo_path, tuple(command))
-    run_dir = out or default_run_dir(cfg)
-    if run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
-        raise UsageError(
-            f"output folder {run_dir} already exists and is not empty: use --resume to "
-            "continue it, or a new --out"
-        )
+    try:
+        run_dir = check_fresh(out or default_run_dir(cfg))
+    except ValueError as err:
+        raise UsageError(str(err)) from None
     demo_path = None
     if cfg.demos.file is not None:
         demo_path = Path(cfg.demos.file)

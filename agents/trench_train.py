@@ -297,27 +297,18 @@ class Plan:
 
 
 def default_run_dir(cfg: TrenchTrainConfig, root: Path = Path("runs")) -> Path:
-    base = root / f"trench-{cfg.algo}-{cfg.warmstart}-seed{cfg.seed}-{time.strftime('%Y%m%d-%H%M%S')}"
-    d, k = base, 1
-    while d.exists():
-        d, k = Path(f"{base}-{k}"), k + 1
-    return d
+    from agents.checkpoints import new_run_dir
+
+    return new_run_dir(f"trench-{cfg.algo}-{cfg.warmstart}-seed{cfg.seed}", root)
 
 
 def prepare(cfg: TrenchTrainConfig, out: Path | None, resume: bool, command=()) -> Plan:
     """Check the request before anything is written (``ValueError`` naming the problem)."""
-    from agents.checkpoints import latest
+    from agents.checkpoints import check_fresh, check_resumable, latest
 
     if resume:
-        if out is None:
-            raise ValueError("--resume needs --out RUN_DIR (the run folder to continue)")
-        if not (out / "config.yaml").is_file():
-            raise ValueError(f"cannot resume {out}: it is not a run folder (no config.yaml)")
-        return Plan(cfg, out, latest(out), tuple(command))
-    run_dir = out or default_run_dir(cfg)
-    if run_dir.exists() and (not run_dir.is_dir() or any(run_dir.iterdir())):
-        raise ValueError(f"output folder {run_dir} already exists and is not empty: use "
-                         "--resume to continue it, or a new --out")
+        return Plan(cfg, out, latest(check_resumable(out)), tuple(command))
+    run_dir = check_fresh(out or default_run_dir(cfg))
     if cfg.needs_demos and cfg.demos_file is not None:
         d = load_demos(Path(cfg.demos_file))
         n = cfg.env.profile_points + 3

@@ -155,6 +155,30 @@ def test_check_setting_removes_every_optimizer_margin():
     assert chk.rules == req.rules and chk.kbf_margin == 0.0 and chk.limit_margin == 1.0
 
 
+@pytest.mark.parametrize("groups", ["none", "segment", "all"])
+def test_joint_rate_rows_are_one_ks_minimum_per_sample_group(groups):
+    """One optimizer row per joint, sign and sample group (``aggregate_limits``): the KS
+    minimum of the group's margins; a one-sample group is that margin itself."""
+    import dataclasses
+
+    from planners.problem.constraints import JointRate, ks_min
+
+    _, setting, layout, x = _setup("flat:0", 0.6, 1)
+    setting = dataclasses.replace(setting, aggregate_limits=groups)
+    ev = Problem(layout, setting, 5).evaluate(x)
+    for con in (JointRate("velocity", 1), JointRate("acceleration", 2)):
+        c, j = con.rows(ev, setting)
+        m = con.margins(ev, setting, scaled=True)
+        cm = m.value.reshape(2, 3, -1)
+        jm = m.jac.reshape(2, 3, cm.shape[-1], -1)
+        want = [ks_min(cm[s, k, g], jm[s, k, g]) for s in range(2) for k in range(3)
+                for g in ev.limit_groups()]
+        assert c.shape == (len(want),) and j.shape == (len(want), layout.nx)
+        np.testing.assert_allclose(c, np.concatenate([w[0] for w in want]), rtol=0, atol=1e-13)
+        np.testing.assert_allclose(j, np.concatenate([w[1] for w in want]), rtol=0, atol=1e-13)
+    assert (groups == "none") == all(g.size == 1 for g in ev.limit_groups())
+
+
 @pytest.mark.parametrize("spec,start_x,seed", JAC_CASES[:3])
 def test_one_margin_function_serves_optimizer_and_dense_check(spec, start_x, seed):
     """On the same samples, the optimizer's view (with d/dx) and the dense check's view

@@ -168,6 +168,10 @@ class JointRate(Constraint):
         c = m.value.reshape(2, NJ, -1)
         j = m.jac.reshape(2, NJ, c.shape[-1], -1)
         groups = s.limit_groups()
+        nx = j.shape[-1]
+        if all(g.size == 1 for g in groups):  # one row per sample: KS of one value is itself
+            idx = np.concatenate(groups)
+            return c[:, :, idx].reshape(-1), j[:, :, idx].reshape(-1, nx)
         cs, js = [], []
         for sign in range(2):
             for jn in range(NJ):

@@ -22,6 +22,11 @@ from planners.request import PlanRequest
 
 STALL_RTOL = 1e-3
 """The trust-region loop stops once a feasible step improves the objective by less."""
+TRUST_RADIUS = (0.15, 0.3, 2e-3)
+"""Box trust region: initial, largest and smallest radius (rad on waypoints; intervals
+change by the factor ``1 + radius``)."""
+TRUST_INNER_ITER = 30
+"""SLSQP iterations per trust-region box."""
 
 
 def variable_bounds(setting: Setting, layout: Layout, req: PlanRequest) -> np.ndarray:
@@ -144,8 +149,9 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
     """
     x = np.asarray(x0, dtype=float)
     fx, vx = fun(x)[0], _violation(prob, cons, x)
-    radius, iters, converged, msg = 0.15, 0, False, "trust region shrank"
-    while iters < max_iter and radius > 2e-3:
+    r0, r_max, r_min = TRUST_RADIUS
+    radius, iters, converged, msg = r0, 0, False, "trust region shrank"
+    while iters < max_iter and radius > r_min:
         box = bounds.copy()
         box[: layout.n_q, 0] = np.maximum(bounds[: layout.n_q, 0], x[: layout.n_q] - radius)
         box[: layout.n_q, 1] = np.minimum(bounds[: layout.n_q, 1], x[: layout.n_q] + radius)
@@ -162,7 +168,7 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
                 if fk < best[1]:
                     best[0], best[1] = np.array(xk, dtype=float), fk
 
-        res = _slsqp(fun, x, box, cons, 30, callback=track)
+        res = _slsqp(fun, x, box, cons, TRUST_INNER_ITER, callback=track)
         iters += max(int(res.nit), 1)
         xn = np.asarray(res.x, dtype=float)
         fn, vn = fun(xn)[0], _violation(prob, cons, xn)
@@ -178,7 +184,7 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
             if vx <= 1e-6 and interior and (small or res.success):
                 converged, msg = True, "converged inside the trust region"
                 break
-            radius = min(0.3, radius * 1.5)
+            radius = min(r_max, radius * 1.5)
         else:
             radius *= 0.4
     if vx <= 1e-6 and not converged:

@@ -1,10 +1,13 @@
 """excav-gym: learning and planning autonomous excavation with a UR5 + bucket.
 
 Importing the package registers the Gymnasium environment ids (``ExcavGym/UR5Dig-v0``,
-``ExcavGym/UR5Trench-v0``).
+``ExcavGym/UR5Trench-v0``): at once if gymnasium is loaded, else as soon as it is imported
+(an import hook), so that code using only the domain core never loads gymnasium.
 The domain core (terrain, plane, swept volume, rules, kinematics) is importable without
 PyBullet.
 """
+
+import sys
 
 __version__ = "0.1.0"
 
@@ -34,4 +37,30 @@ def _register_envs() -> None:
                  entry_point="excav_gym.envs.trench_env:UR5TrenchEnv")
 
 
-_register_envs()
+class _RegisterAfterGymnasium:
+    """Import hook: registers the ids once ``gymnasium`` has been imported, so that
+    ``import excav_gym`` alone (the planner's command line) does not pay for gymnasium."""
+
+    def find_spec(self, name, path=None, target=None):
+        if name != "gymnasium":
+            return None
+        import importlib.machinery
+
+        sys.meta_path.remove(self)
+        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        if spec is None or spec.loader is None:
+            return spec
+        exec_module = spec.loader.exec_module
+
+        def exec_then_register(module):
+            exec_module(module)
+            _register_envs()
+
+        spec.loader.exec_module = exec_then_register
+        return spec
+
+
+if "gymnasium" in sys.modules:
+    _register_envs()
+elif not any(isinstance(f, _RegisterAfterGymnasium) for f in sys.meta_path):
+    sys.meta_path.insert(0, _RegisterAfterGymnasium())

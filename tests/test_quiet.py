@@ -45,3 +45,21 @@ def test_the_banner_exists_without_the_silencer():
     """The test above could not fail if PyBullet printed nothing anyway."""
     r = _run("import pybullet; pybullet.connect(pybullet.DIRECT)")
     assert "build time" in r.stdout + r.stderr
+
+
+def test_ids_register_whichever_is_imported_first():
+    """``import excav_gym`` alone does not load gymnasium (the planner's command line stays
+    fast); the ids are registered once gymnasium is imported, before or after."""
+    code = (
+        "import sys, excav_gym\n"
+        "assert 'gymnasium' not in sys.modules, 'excav_gym imported gymnasium'\n"
+        "import gymnasium as gym\n"
+        "assert 'ExcavGym/UR5Dig-v0' in gym.registry and 'ExcavGym/UR5Trench-v0' in gym.registry\n"
+        "import planners.one_stage\n"
+        "print('ok')\n"
+    )
+    done = _run(code)
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
+    done = _run("import gymnasium as gym, excav_gym\n"
+                "assert 'ExcavGym/UR5Dig-v0' in gym.registry\nprint('ok')\n")
+    assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr

@@ -160,7 +160,10 @@ def included_runs(a) -> list[dict]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--algo", default="td3", choices=("sac", "td3", "ppo"))
+    from agents.algos import ALGOS
+
+    p.add_argument("--algo", default="td3", choices=ALGOS,
+                   help="RL algorithm (tqc, crossq: sb3-contrib)")
     p.add_argument("--modes", default="none,bc,bc+demos", help="comma-separated warm-start modes")
     p.add_argument("--seeds", default="0,1", help="comma-separated run seeds")
     p.add_argument("--timesteps", type=int, default=100_000)
@@ -220,7 +223,7 @@ def main(argv=None) -> int:
     for mode in modes:
         for seed in seeds:
             over = {"algo": a.algo, "warmstart": mode, "seed": seed, "timesteps": a.timesteps,
-                    "checkpoint_every": max(a.timesteps, 1),
+                    "checkpoint_every": max(min(a.timesteps, 4 * a.every), 1),
                     "eval": {"every": a.every, "curve_episodes": a.curve_episodes},
                     "demos": {"file": str(demo_file) if demo_file else None}}
             if a.tiny:

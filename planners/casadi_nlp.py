@@ -66,6 +66,11 @@ same LICQ failure. The velocity and acceleration rows folded the same way, one
 log-sum-exp row per segment (sharpness 100): 4/6 pass, all at the cap, with T of 3.4-11.8 s
 (the best feasible iterate is an early one). CasADi
 ``expand`` (SX) needs the spline's linear solve in SX: 10x slower per iteration here.
+Compiled evaluation (``jit`` with gcc ``-O1``, 2026-12-17, 3 time conditions, machine
+loaded by two training jobs): the two NLPs of a request (the optimizer's sampling and
+twice it) took 373 s to generate and compile, and a solve then took 1.7-2.1 s against
+2.8-3.2 s interpreted, the same 150 iterations (the cap) and the same iterates: function
+evaluation is not what makes IPOPT slow here, its iteration count is.
 
 Planar conventions as in :mod:`excav_gym.rules`: ``(r, z)`` in the digging plane,
 ``cross(a, b) = a_r b_z - a_z b_r``.

@@ -44,10 +44,10 @@ class _RegisterAfterGymnasium:
     def find_spec(self, name, path=None, target=None):
         if name != "gymnasium":
             return None
-        import importlib.machinery
+        import importlib.util
 
         sys.meta_path.remove(self)
-        spec = importlib.machinery.PathFinder.find_spec(name, path)
+        spec = importlib.util.find_spec(name)  # the other finders (editable installs too)
         if spec is None or spec.loader is None:
             return spec
         exec_module = spec.loader.exec_module

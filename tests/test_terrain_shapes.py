@@ -138,3 +138,24 @@ def test_evaluation_has_held_out_shape_rows() -> None:
     assert set(rows) == {"flat", "mound", "step", "held-out shapes", "all"}
     assert rows["held-out shapes"]["episodes"] == 2 and rows["held-out shapes"]["held_out"]
     assert rows["mound"]["held_out"] and not rows["flat"]["held_out"]
+
+
+def test_starts_on_steep_terrain_are_clear_of_the_arm_links() -> None:
+    """A steep slope rising towards the robot can bury the upper arm, which the clearance
+    spheres do not cover: every drawn start must pass PyBullet's own contact query (task
+    100008 started with the upper arm in the slope and ended at step 1 for every agent)."""
+    env = gym.make("ExcavGym/UR5Dig-v0", terrain="steep")
+    u = env.unwrapped
+    try:
+        for seed in (100008, 100019, 100000):
+            env.reset(seed=seed)
+            assert u.sim.arm_terrain_contacts(links=tuple(u.sim.link_boxes())) == ()
+            _, _, term, _, info = env.step(np.zeros(4))
+            assert info["terminated_reason"] != "arm_contact"
+        # a start inside the slope is refused with the reason, not run
+        env.reset(seed=100008)
+        buried = np.array([0.0, -0.972, 1.885, 2.875])  # the old draw of task 100008
+        with pytest.raises(ValueError, match="not clear of the terrain"):
+            env.reset(seed=100008, options={"q0": buried})
+    finally:
+        env.close()

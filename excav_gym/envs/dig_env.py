@@ -233,6 +233,17 @@ class UR5DigEnv(gym.Env):
         self._hf.sync(self.soil.heights, boxes=list(near.values()))
         return self.sim.arm_terrain_contacts(links=tuple(near))
 
+    def _start_clear(self, q: np.ndarray, hm: Heightmap) -> bool:
+        """No arm link touches ``hm`` with the joints at ``q`` (PyBullet's contact query,
+        the one :meth:`step` terminates on; the heightfield is written where needed)."""
+        self.sim.reset_joints(q)
+        near = self.sim.links_near_terrain(hm.heights)
+        if not near:
+            return True
+        self._hf.mark_all()
+        self._hf.sync(hm.heights, boxes=list(near.values()))
+        return not self.sim.arm_terrain_contacts(links=tuple(near))
+
     def _horizon(self) -> int:
         spec = self.spec
         if spec is not None and spec.max_episode_steps:
@@ -249,9 +260,9 @@ class UR5DigEnv(gym.Env):
         q0 = options.pop("q0", None)
         if options:
             raise ValueError(f"unknown reset options {sorted(options)}; allowed: 'q0'")
-        ep = self.task.sample(self.np_random)
+        ep = self.task.sample(self.np_random, clear=self._start_clear)
         if q0 is not None:
-            ep = self.task.with_start(ep, q0)
+            ep = self.task.with_start(ep, q0, clear=self._start_clear)
         self._episode = ep
         self._target = ep.target
         hm = ep.terrain

@@ -152,8 +152,13 @@ class DigTask:
                 return False
         return True
 
-    def sample(self, rng: np.random.Generator, tries: int = 64) -> Episode:
-        """Draw an episode; raises ``RuntimeError`` when no valid start is found."""
+    def sample(self, rng: np.random.Generator, tries: int = 64,
+               clear: Callable[[np.ndarray, Heightmap], bool] | None = None) -> Episode:
+        """Draw an episode; raises ``RuntimeError`` when no valid start is found.
+
+        ``clear(q, terrain)``: the engine's own test that the arm at ``q`` touches nothing
+        (the environment's PyBullet contact query); a start must pass it as well as
+        :meth:`start_ok`, whose spheres do not cover every link's collision shape."""
         c = self.cfg
         kind, hm = self._terrain(rng)
         soil = c.soil.sample(rng)
@@ -173,22 +178,24 @@ class DigTask:
                 q = self.arm.ik(r, z, heading, swing, elbow_up=True)
             except ValueError:
                 continue
-            if self.start_ok(q, hm):
+            if self.start_ok(q, hm) and (clear is None or clear(q, hm)):
                 return Episode(hm, kind, soil, target, q, (r, z, heading, swing))
         raise RuntimeError(
             f"no valid start found in {tries} tries on {kind} terrain {hm!r}: check "
             "TaskConfig.start_x / start_clearance / start_heading_deg"
         )
 
-    def with_start(self, ep: Episode, q0) -> Episode:
-        """``ep`` starting from the active joints ``q0`` instead (validated)."""
+    def with_start(self, ep: Episode, q0,
+                   clear: Callable[[np.ndarray, Heightmap], bool] | None = None) -> Episode:
+        """``ep`` starting from the active joints ``q0`` instead (validated; ``clear`` as in
+        :meth:`sample`)."""
         q = np.asarray(q0, dtype=float).reshape(-1)
         if q.shape != (4,) or not np.all(np.isfinite(q)):
             raise ValueError(f"q0={q0!r} is invalid: 4 finite active-joint angles (rad)")
-        if not self.start_ok(q, ep.terrain):
+        if not self.start_ok(q, ep.terrain) or (clear is not None and not clear(q, ep.terrain)):
             raise ValueError(
                 f"q0={q.tolist()} is invalid: a joint is within 0.05 rad of its limit or an "
-                "arm point is not above the terrain"
+                "arm link is not clear of the terrain"
             )
         pose = self._poser.pose(q, (0.0, 0.0, 0.0, 0.0))
         start = (pose.tip[0], pose.tip[1], pose.heading_angle, pose.swing)

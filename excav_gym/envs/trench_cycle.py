@@ -212,7 +212,9 @@ class CycleTask(DigTask):
     def set_dig(self, terrain: Heightmap, soil: SoilParams, target, q0, start) -> None:
         self._next = Episode(terrain, "trench", soil, target, np.asarray(q0, float), start)
 
-    def sample(self, rng: np.random.Generator, tries: int = 64) -> Episode:  # noqa: ARG002
+    def sample(self, rng: np.random.Generator, tries: int = 64,  # noqa: ARG002
+               clear=None) -> Episode:  # noqa: ARG002
+        """The episode :meth:`set_dig` set (its start was checked by the trench env)."""
         return self._next
 
 

@@ -19,6 +19,7 @@ Command line::
     python -m agents.evaluate --run RUN_DIR [--episodes N] [--terrains flat,slope,random]
                               [--heldout-shapes]   (+ mound, trench, step, bumps, tilt, steep)
     python -m agents.evaluate --model FILE.zip --algo sac [--residual] [--out DIR]
+    python -m agents.evaluate --planner --out DIR [--terrains K] [--task-seeds S1,S2]
 """
 
 from __future__ import annotations
@@ -129,7 +130,7 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
     """One seeded episode of ``agent`` in ``env``; metrics (and the episode record)."""
     u = env.unwrapped
     extra0 = agent.extra_time() if hasattr(agent, "extra_time") else 0.0
-    think, worst, path, q_prev = 0.0, 0.0, 0.0, None
+    think, worst, path, q_prev, q0 = 0.0, 0.0, 0.0, None, None
 
     def act(obs, first: bool):
         nonlocal think, worst
@@ -141,10 +142,12 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
         return a
 
     def joints(*_) -> None:
-        nonlocal path, q_prev
+        nonlocal path, q_prev, q0
         q = u.joint_positions()
         if q_prev is not None:
             path += float(np.linalg.norm(q - q_prev))
+        else:
+            q0 = q
         q_prev = q
 
     ep = rollout(env, act, seed=seed, on_reset=joints, on_step=joints, keep_infos=True)
@@ -172,6 +175,7 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
         "steps": steps,
         "latency_ms": 1e3 * think / max(steps, 1),
         "latency_max_ms": 1e3 * worst,
+        "q0": [round(float(x), 6) for x in q0],  # the task's start: identifies the draw
     }
     if record:
         out["record"] = u.episode_record()
@@ -281,24 +285,54 @@ def agent_rows(name: str, episodes: list[dict], kinds, train_kinds) -> list[dict
     return rows
 
 
-def planner_episodes_from(path: Path, kinds, episodes: int, seed: int) -> list[dict]:
+def planner_paths(spec) -> list[Path]:
+    """``--planner-from``'s value: one path or several, comma-separated (or a list)."""
+    if isinstance(spec, str | Path):
+        spec = [p for p in str(spec).split(",") if p]
+    return [Path(p) for p in spec]
+
+
+def planner_episodes_from(paths, kinds, episodes: int, seed: int) -> list[dict]:
     """The planner's episodes on tasks ``seed .. seed + episodes - 1`` of every kind, taken
-    from an earlier evaluation's ``results.json`` (the planner is deterministic per task:
-    rerunning it gives the same episodes); a one-line error if any task is missing."""
-    path = Path(path)
-    try:
-        got = json.loads(path.read_text())["episodes"]["planner"]
-    except (OSError, ValueError, KeyError, TypeError) as err:
-        raise ValueError(f"{path}: no planner episodes in it ({err})") from None
-    by = {(e["terrain"], int(e["seed"])): e for e in got}
+    from earlier evaluations' ``results.json`` (the planner is deterministic per task:
+    rerunning it gives the same episodes). ``paths``: one file or several (comma-separated
+    or a list); a task in a later file replaces the earlier one (e.g. a rerun of the tasks
+    whose draw changed). A one-line error if any task is missing."""
+    by: dict = {}
+    for path in planner_paths(paths):
+        try:
+            got = json.loads(path.read_text())["episodes"]["planner"]
+        except (OSError, ValueError, KeyError, TypeError) as err:
+            raise ValueError(f"{path}: no planner episodes in it ({err})") from None
+        by.update({(e["terrain"], int(e["seed"])): e for e in got})
     out = []
     for k in kinds:
         for i in range(seed, seed + episodes):
             if (k, i) not in by:
-                raise ValueError(f"{path} has no planner episode for terrain {k!r} task seed "
-                                 f"{i}: evaluate the planner with the same --episodes")
+                raise ValueError(f"{', '.join(map(str, planner_paths(paths)))} has no planner "
+                                 f"episode for terrain {k!r} task seed {i}: evaluate the "
+                                 "planner with the same --episodes")
             out.append(by[(k, i)])
     return out
+
+
+def check_same_tasks(taken: list[dict], episodes: dict) -> int:
+    """Raise ``ValueError`` when a taken planner episode started elsewhere than this run's
+    episodes of the same ``(terrain, seed)`` (the task draw changed since); returns how
+    many taken episodes carry no start (``q0``) to compare (files from before it was kept)."""
+    start = {(e["terrain"], int(e["seed"])): e["q0"] for eps in episodes.values()
+             for e in eps if "q0" in e}
+    unchecked = 0
+    for e in taken:
+        key = (e["terrain"], int(e["seed"]))
+        if "q0" not in e:
+            unchecked += 1
+        elif key in start and not np.allclose(e["q0"], start[key], atol=1e-5):
+            raise ValueError(f"the planner episode of terrain {key[0]!r} task seed {key[1]} "
+                             f"started at q0={e['q0']}, this run's at q0={start[key]}: the "
+                             "task draw changed; rerun the planner on it (--planner "
+                             "--task-seeds) and pass that file after the old one")
+    return unchecked
 
 
 # --------------------------------------------------------------------- tables
@@ -437,12 +471,17 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
                           record=cfg.eval.plot_paths, progress=progress,
                           log=out_dir / "episodes.jsonl", log_key=key)
     if planner_eps is not None:
+        unchecked = check_same_tasks(planner_eps, res["episodes"])
+        if unchecked:
+            print(f"note: {unchecked} planner episodes from {planner_from} carry no start "
+                  "(q0) to compare with this run's tasks", file=sys.stderr)
         res["episodes"]["planner"] = planner_eps
         res["rows"] += agent_rows("planner", planner_eps, kinds, cfg.train_terrains)
     meta = {"title": f"{cfg.algo} + {cfg.warmstart} vs planner", "run": str(run_dir),
             "episodes_per_terrain": episodes, "eval_seed": cfg.eval.seed,
             "train_terrains": list(cfg.train_terrains), "held_out": list(cfg.held_out),
-            "planner_from": str(planner_from) if planner_from is not None else None}
+            "planner_from": (",".join(map(str, planner_paths(planner_from)))
+                             if planner_from is not None else None)}
     data = write_results(out_dir, res, meta)
     plots.bucket_paths(res["records"], out_dir)
     curve = run_dir / "learning_curve.json"
@@ -461,6 +500,9 @@ def main(argv=None) -> int:
     g = p.add_mutually_exclusive_group(required=True)
     g.add_argument("--run", type=Path, help="a run folder of train.py")
     g.add_argument("--model", type=Path, help="an SB3 model file (.zip)")
+    g.add_argument("--planner", action="store_true",
+                   help="the planner alone (default expert settings) into --out: a "
+                        "results.json for --planner-from")
     p.add_argument("--algo", choices=ALGOS, help="algorithm of --model")
     p.add_argument("--residual", action="store_true", help="--model acts in the residual wrapper")
     p.add_argument("--episodes", type=int, default=None, help="tasks per terrain kind")
@@ -468,14 +510,18 @@ def main(argv=None) -> int:
     p.add_argument("--heldout-shapes", action="store_true",
                    help="also evaluate on the held-out shapes (" + ", ".join(HELDOUT_SHAPES)
                         + "; excav_gym.terrain_shapes), with a 'held-out shapes' row")
-    p.add_argument("--seed", type=int, default=100_000, help="first task seed (--model)")
+    p.add_argument("--seed", type=int, default=100_000, help="first task seed (--model, --planner)")
+    p.add_argument("--task-seeds", default=None,
+                   help="--planner only: comma-separated task seeds to run instead of "
+                        "--seed .. --seed + --episodes - 1")
     p.add_argument("--out", type=Path, default=None, help="output folder")
     p.add_argument("--video", action="store_true",
                    help="also write videos/<kind>.mp4 in the output folder: the policy and "
                         "the planner side by side on each kind's first task")
-    p.add_argument("--planner-from", type=Path, default=None,
+    p.add_argument("--planner-from", default=None,
                    help="take the planner's episodes from this results.json of the same "
-                        "tasks (an earlier evaluation) instead of rerunning the planner")
+                        "tasks (an earlier evaluation) instead of rerunning the planner; "
+                        "several comma-separated: a task in a later file replaces it")
     p.add_argument("--shield", action="store_true",
                    help="also evaluate the policy through the rule shield (excav_gym.shield: "
                         "rules 4, 5, 8 and the stay row), its own row")
@@ -497,6 +543,10 @@ def main(argv=None) -> int:
                 terrain_kwargs((k,))
         if a.episodes is not None and a.episodes < 1:
             raise ValueError(f"--episodes={a.episodes} is invalid: at least 1")
+        if a.task_seeds is not None and not a.planner:
+            raise ValueError("--task-seeds is for --planner only")
+        if a.planner:
+            return _evaluate_planner(a, kinds)
         if a.run is not None:
             if not (a.run / "config.yaml").is_file():
                 raise ValueError(f"{a.run} is not a run folder (no config.yaml)")
@@ -511,6 +561,42 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
+
+
+def task_seeds(spec: str) -> list[int]:
+    """``--task-seeds`` ``"100008,100019"`` -> ``[100008, 100019]`` (integers >= 0)."""
+    try:
+        seeds = [int(x) for x in spec.split(",") if x.strip()]
+    except ValueError:
+        seeds = []
+    if not seeds or any(x < 0 for x in seeds):
+        raise ValueError(f"--task-seeds={spec!r} is invalid: comma-separated integers >= 0")
+    return seeds
+
+
+def _evaluate_planner(a, kinds) -> int:
+    """``--planner``: the planner's episodes on ``kinds`` (per task seed) into ``--out``,
+    resumable through ``episodes.jsonl`` there."""
+    if a.out is None:
+        raise ValueError("--planner needs --out DIR")
+    kinds = kinds or ("flat", "slope", "random")
+    seeds = (task_seeds(a.task_seeds) if a.task_seeds is not None
+             else list(range(a.seed, a.seed + (a.episodes or 8))))
+    agents = dict([planner_agent()])
+    eps, rows = [], []
+    for s in seeds:  # one task seed at a time: any list of seeds, each logged when done
+        res = evaluate_agents(agents, kinds, 1, s, (), log=a.out / "episodes.jsonl",
+                              log_key=json.dumps({"planner": "default expert"}))
+        eps += res["episodes"]["planner"]
+    from agents.config import TrainConfig
+
+    train = TrainConfig().train_terrains  # held-out marks as for the default job
+    rows = agent_rows("planner", sorted(eps, key=lambda e: (kinds.index(e["terrain"]),
+                                                            e["seed"])), kinds, train)
+    data = write_results(a.out, {"rows": rows, "episodes": {"planner": eps}},
+                         {"title": "planner", "task_seeds": seeds})
+    print(markdown(data["rows"], SHORT))
+    return 0
 
 
 def _evaluate_model(a, kinds) -> int:

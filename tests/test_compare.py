@@ -72,3 +72,43 @@ def test_planner_episodes_are_reused_from_an_earlier_evaluation(tmp_path) -> Non
     (tmp_path / "bad.json").write_text("{}")
     with pytest.raises(ValueError, match="no planner episodes"):
         planner_episodes_from(tmp_path / "bad.json", ("flat",), 1, 100)
+
+
+def test_a_later_planner_file_replaces_its_tasks_and_a_changed_draw_is_refused(tmp_path) -> None:
+    import json
+
+    from agents.evaluate import check_same_tasks, planner_episodes_from, task_seeds
+
+    old = [{**_ep("steep", 100 + i, 1.0), "q0": [0.0, -1.0, 2.0, 3.0]} for i in range(3)]
+    new = [{**_ep("steep", 101, 0.5), "q0": [0.0, -1.2, 2.1, 3.1]}]
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps({"episodes": {"planner": old}}))
+    b.write_text(json.dumps({"episodes": {"planner": new}}))
+    got = planner_episodes_from(f"{a},{b}", ("steep",), 3, 100)
+    assert [e["cost"] for e in got] == [1.0, 0.5, 1.0]
+    assert planner_episodes_from([b, a], ("steep",), 3, 100)[1]["cost"] == 1.0  # order counts
+    run = {"policy": [{**_ep("steep", 100 + i, 0.1), "q0": e["q0"]} for i, e in enumerate(got)]}
+    assert check_same_tasks(got, run) == 0
+    with pytest.raises(ValueError, match="task seed 101 started at"):
+        check_same_tasks(old, run)  # the old file's task 101 was another draw
+    bare = [{k: v for k, v in e.items() if k != "q0"} for e in got]
+    assert check_same_tasks(bare, run) == 3  # nothing to compare: counted, not passed over
+    assert task_seeds("7, 9") == [7, 9]
+    for bad in ("", "x", "-1"):
+        with pytest.raises(ValueError, match="--task-seeds"):
+            task_seeds(bad)
+
+
+def test_planner_alone_on_chosen_task_seeds(tmp_path) -> None:
+    import json
+
+    from agents.evaluate import main
+
+    args = ["--planner", "--terrains", "flat", "--task-seeds", "100001", "--out", str(tmp_path)]
+    assert main(args) == 0
+    eps = json.loads((tmp_path / "results.json").read_text())["episodes"]["planner"]
+    assert [(e["terrain"], e["seed"]) for e in eps] == [("flat", 100001)]
+    assert len(eps[0]["q0"]) == 4 and eps[0]["success"]
+    assert main(args) == 0  # the second call takes the logged episode
+    assert json.loads((tmp_path / "results.json").read_text())["episodes"]["planner"] == eps
+    assert main(["--planner", "--terrains", "flat"]) == 2  # no --out: a one-line error

@@ -119,6 +119,7 @@ env:
     target_lo: [1.0, 2.5]
     target_width: 0.5
     min_fill: 0.1
+    entry_depth: 0.005
     joint_limit_margin: 0.001
     soil:
       density: [800.0, 1400.0]

@@ -476,3 +476,27 @@ def test_plot_episode(scoop, tmp_path):
     assert rec.after.min() < rec.before.min()
     path = plot_episode(rec, tmp_path / "episode.png")
     assert path.stat().st_size > 10_000
+
+
+def _random_policy_reasons(entry_depth: float) -> list[str]:
+    """Reasons step by step of the golden random-policy episode (random terrain, seed 2),
+    whose tip grazes 0.8 mm into the soil at step 8 and comes out again."""
+    env = gym.make("ExcavGym/UR5Dig-v0", terrain="random",
+                   config={"task": {"entry_depth": entry_depth}})
+    env.reset(seed=2)
+    rng = np.random.default_rng(2)
+    reasons = []
+    for _ in range(40):
+        *_, term, trunc, info = env.step(rng.uniform(-1, 1, 4).astype(np.float32))
+        reasons.append(info["terminated_reason"])
+        if term or trunc:
+            break
+    env.close()
+    return reasons
+
+
+def test_a_graze_shallower_than_entry_depth_does_not_end_the_dig() -> None:
+    old = _random_policy_reasons(0.0)  # any touch begins the dig: out again -> judged
+    assert len(old) == 8 and old[-1] == "left_terrain"
+    new = _random_policy_reasons(0.005)  # the default: the dig begins 5 mm deep
+    assert len(new) > 8 and new[7] == ""

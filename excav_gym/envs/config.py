@@ -62,7 +62,10 @@ class TaskConfig:
     0), swing ``swing``, tip height above the surface ``start_clearance``, heading
     ``start_heading_deg``. Target: ``K_bf`` lower bound ``target_lo``, band width
     ``target_width``. Success: ``min_fill`` of the bucket volume held on leaving the
-    terrain. Failure: a joint within ``joint_limit_margin`` rad of a limit.
+    terrain. The dig begins (the bucket can "leave the terrain") once the tip has been
+    ``entry_depth`` m below the reference surface: a shallower graze, e.g. over a
+    trench's rim, does not end the episode. Failure: a joint within
+    ``joint_limit_margin`` rad of a limit.
     """
 
     terrain_weights: tuple[float, float, float] = (1.0, 1.0, 1.0)
@@ -80,6 +83,7 @@ class TaskConfig:
     target_lo: tuple[float, float] = (1.0, 2.5)
     target_width: float = 0.5
     min_fill: float = 0.1
+    entry_depth: float = 0.005
     joint_limit_margin: float = 1e-3
     soil: SoilRandomization = field(default_factory=SoilRandomization)
 
@@ -106,6 +110,7 @@ class TaskConfig:
         for name in ("random_length_scale", "target_width", "random_tilt_deg"):
             nonneg(name, getattr(self, name))
         interval("min_fill", self.min_fill, 0.0, 1.0)
+        interval("entry_depth", self.entry_depth, 0.0, 0.1)
         nonneg("joint_limit_margin", self.joint_limit_margin)
 
 

@@ -331,7 +331,7 @@ class UR5DigEnv(gym.Env):
         self._steps += 1
 
         in1 = self.costs.in_soil(s1)
-        self._was_in = self._was_in or in1
+        self._was_in = self._was_in or (in1 and s1.depth >= cfg.task.entry_depth)
         clearance = self._clearance(pose)
         state = StepState(q, clearance, in1, self._was_in, self._heel_depth(pose),
                           self.soil.held_volume, pose.heading, self._kbf, self._target,

@@ -123,7 +123,7 @@ class Shield:
     in cross-product units)."""
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
-                 rules: tuple[str, ...] = DEFAULT_RULES) -> None:
+                 rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False) -> None:
         bad = [r for r in rules if r not in SHIELD_RULES]
         if bad:
             raise ValueError(f"shield rules {bad} are not supported; allowed: "
@@ -134,6 +134,7 @@ class Shield:
         self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
                         "rule8": 0.0, "stay": 0.002, **(margins or {})}
         self.passes, self.tol = 4, 1e-3
+        self.relax = relax
         self.vmax = np.asarray(u.robot.vmax, dtype=float)
         self.dt = float(u.dt)
         self.eps = float(self.cfg.below_surface_eps)
@@ -271,9 +272,11 @@ class Shield:
             out.append((float(r.g[k]), tuple(r.dt[k, 1]), tuple(r.dh[k, 1])))
         return out
 
-    def rows(self, obs, a: np.ndarray, drop: tuple[str, ...] = ()):
+    def rows(self, obs, a: np.ndarray, drop: tuple[str, ...] = (),
+             slack: dict[str, float] | None = None):
         """The linearised rule rows ``(G [k, 4], b [k], names)`` at the action ``a``
-        (only the rules within ``margin`` of a violation), and the memory update."""
+        (only the rules within ``margin`` of a violation; ``slack[name]`` loosens that
+        rule's row by so much), and the memory update."""
         x = self.predict(obs, a)
         names = tuple(n for n in self._active(x) if n not in drop)
         if not names:
@@ -293,7 +296,8 @@ class Shield:
             else:
                 grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
             gs.append(grad)
-            bs.append(-self.margins[names[i]] - g + grad @ a)
+            bs.append(-self.margins[names[i]] - g + grad @ a
+                      + (slack.get(names[i], 0.0) if slack else 0.0))
         return np.array(gs), np.array(bs), names, x["t0"]
 
     def _solve(self, obs, a: np.ndarray):
@@ -306,15 +310,46 @@ class Shield:
         alone cannot be kept."""
         names, t_prev = (), None
         for k in range(len(DROP_ORDER) + 1):
-            drop, cur = DROP_ORDER[:k], a
-            for _ in range(self.passes):
-                g, b, names, t_prev = self.rows(obs, cur, drop)
-                if not len(b) or float(np.max(g @ cur - b)) <= self.tol:
-                    return cur, k == 0, names, t_prev
-                cur, ok = project_box_halfspaces(a, g, b)
-                if not ok:
-                    break
+            drop = DROP_ORDER[:k]
+            found, names, t_prev = self._sequential(obs, a, drop)
+            if found is not None:
+                return found, k == 0, names, t_prev
+            if self.relax and k < len(DROP_ORDER):  # before giving the rule up: its least slack
+                got = self._least_slack(obs, a, drop, DROP_ORDER[k])
+                if got is not None:
+                    return (*got[:1], False, *got[1:])
         return a, False, names, t_prev
+
+    def _sequential(self, obs, a: np.ndarray, drop, slack=None):
+        """``(action or None, rows, t0)``: the sequential projection of ``a`` with the rows
+        of ``drop`` left out (and ``slack``), None when it fails."""
+        cur, names, t_prev = a, (), None
+        for _ in range(self.passes):
+            g, b, names, t_prev = self.rows(obs, cur, drop, slack)
+            if not len(b) or float(np.max(g @ cur - b)) <= self.tol:
+                return cur, names, t_prev
+            cur, ok = project_box_halfspaces(a, g, b)
+            if not ok:
+                break
+        return None, names, t_prev
+
+    def _least_slack(self, obs, a: np.ndarray, drop, name: str, top: float = 2.0,
+                     halvings: int = 8):
+        """The projection with ``name``'s row loosened by the least slack (bisection to
+        ``top / 2**halvings``) that keeps every other row: ``(action, rows, t0)``, or None
+        when even ``top`` does not."""
+        best = self._sequential(obs, a, drop, {name: top})
+        if best[0] is None:
+            return None
+        lo, hi = 0.0, top
+        for _ in range(halvings):
+            mid = 0.5 * (lo + hi)
+            got = self._sequential(obs, a, drop, {name: mid})
+            if got[0] is not None:
+                hi, best = mid, got
+            else:
+                lo = mid
+        return best
 
     def project(self, obs, action, new_episode: bool = False) -> np.ndarray:
         """The shielded action for observation ``obs`` and the policy's ``action``."""
@@ -369,9 +404,10 @@ class ShieldedAgent:
     """An agent (``act(obs, new_episode)``) whose actions pass through a :class:`Shield` of
     ``env``: the shield's time counts in the agent's decision time."""
 
-    def __init__(self, agent: Any, env: gym.Env, margins: dict[str, float] | None = None):
+    def __init__(self, agent: Any, env: gym.Env, margins: dict[str, float] | None = None,
+                 relax: bool = False):
         self.agent = agent
-        self.shield = Shield(env.unwrapped, margins)
+        self.shield = Shield(env.unwrapped, margins, relax=relax)
 
     def act(self, obs, new_episode: bool = False):
         return self.shield.project(obs, self.agent.act(obs, new_episode), new_episode)

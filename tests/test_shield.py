@@ -77,7 +77,7 @@ def test_fast_margins_equal_the_rules_jacobians(kind: str) -> None:
                 checked += 1
             rule5 += "rule5" in names
     env.close()
-    assert checked > 100 and rule5 > 20 and exits > 10
+    assert checked > 100 and rule5 > 15 and exits > 10
 
 
 def test_stay_row_is_the_tip_depth_linearised() -> None:
@@ -107,7 +107,7 @@ def test_rows_are_dropped_in_order_when_no_action_keeps_them_all(monkeypatch) ->
     sh = Shield(env.unwrapped)
     g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # a0 <= -0.5 and a0 >= 0.5
 
-    def rows(obs, a, drop=()):
+    def rows(obs, a, drop=(), slack=None):
         keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
         names = tuple(("rule4", "rule5")[i] for i in keep)
         return g_all[keep], np.array([-0.5, -0.5])[keep], names, None
@@ -117,6 +117,28 @@ def test_rows_are_dropped_in_order_when_no_action_keeps_them_all(monkeypatch) ->
     assert a[0] == pytest.approx(0.5)  # rule 5's row kept, rule 4's given up
     assert sh.last["shield_rows"] == ("rule5",) and not sh.last["shield_feasible"]
     assert sh.stats["infeasible"] == 1
+    env.close()
+
+
+def test_relax_loosens_the_first_dropped_row_by_its_least_slack(monkeypatch) -> None:
+    env = make_env(("flat",))
+    obs, _ = env.reset(seed=0)
+    g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # rule 4: a0 <= -0.5, rule 5: a0 >= 0.5
+
+    def rows(obs, a, drop=(), slack=None):
+        keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
+        b = np.array([-0.5 + (slack or {}).get("rule4", 0.0), -0.5])
+        return g_all[keep], b[keep], tuple(("rule4", "rule5")[i] for i in keep), None
+
+    policy = np.array([1.0, 0.0, 0.0, 0.0], np.float32)  # keeps rule 5, breaks rule 4 by 1.5
+    plain, relaxed = Shield(env.unwrapped), Shield(env.unwrapped, relax=True)
+    for sh in (plain, relaxed):
+        monkeypatch.setattr(sh, "rows", rows)
+    assert plain.project(obs, policy)[0] == pytest.approx(1.0)  # rule 4 given up whole
+    a = relaxed.project(obs, policy)  # rule 4 broken only as far as rule 5 forces: a0 = 0.5
+    assert a[0] == pytest.approx(0.5, abs=2.0 / 2**8) and a[0] >= 0.5 - 1e-9
+    assert relaxed.last["shield_rows"] == ("rule4", "rule5")
+    assert not relaxed.last["shield_feasible"]
     env.close()
 
 

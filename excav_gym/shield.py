@@ -120,7 +120,12 @@ def project_box_halfspaces(a0: np.ndarray, g_rows: np.ndarray, b: np.ndarray,
 class Shield:
     """The one-step projection for one (unwrapped) digging env ``u`` (see the module
     docstring); ``margins`` per rule (rule 5's in ``unit(t) . n_int`` units, rules 4 and 8
-    in cross-product units)."""
+    in cross-product units).
+
+    ``relax``: before a row is given up, loosen it by the least slack that keeps the
+    others (bisection) instead of dropping it whole. Measured on the `wide` seed-0 policy,
+    30 tasks each: steep 0.368 -> 0.305 cost per episode, trench 0.294 -> 0.356 (87 -> 83 %
+    success), step and slope unchanged; so it is off by default."""
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
                  rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False) -> None:

@@ -51,7 +51,7 @@ from excav_gym.envs.surface import Surface
 from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 
-SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay")
+SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay", "fill")
 """The rows the shield can keep: rules 3 and 7 on a step that leaves the soil, rules 4, 5
 and 8 in the soil, and ``stay``: a step that would leave the soil sideways or downwards
 (its translation outside rule 3's cone taken about the vertical: the surface falls away
@@ -59,7 +59,7 @@ under the tip, as over a trench's wall) keeps the tip in instead."""
 DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay")
 """The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
 every terrain kind; docs/results/issue16.md)."""
-DROP_ORDER = ("rule4", "stay", "rule3", "rule7", "rule8")
+DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8")
 """Rows given up, in this order, when no action keeps them all (rule 5 is kept last)."""
 
 
@@ -137,7 +137,8 @@ class Shield:
         self.u = u
         self.cfg = u.rules
         self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
-                        "rule8": 0.0, "stay": 0.002, **(margins or {})}
+                        "rule8": 0.0, "stay": 0.002, "fill": 0.002, **(margins or {})}
+        self.fill_margin = 0.02  # K_bf: "fill" holds the tip in below band lo + this
         self.passes, self.tol = 4, 1e-3
         self.relax = relax
         self.vmax = np.asarray(u.robot.vmax, dtype=float)
@@ -194,7 +195,8 @@ class Shield:
         zs1, slope1 = self._surface().height_slope(tw[0], tw[1], *er)
         return {"q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
                 "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,
-                "slope1": slope1, "fast1": math.hypot(*t1) > self.min_speed}
+                "slope1": slope1, "fast1": math.hypot(*t1) > self.min_speed,
+                "kbf": float(o.kbf), "lo": float(o.target[0])}
 
     def _active(self, x: dict) -> tuple[str, ...]:
         if not (x["in0"] or x["in1"]):
@@ -208,6 +210,8 @@ class Shield:
                 if "stay" in self.rules and tz < math.cos(self.cfg.exit_translation_cone) * \
                         math.hypot(tr, tz):
                     names.append("stay")
+            if "fill" in self.rules and x["kbf"] < x["lo"] + self.fill_margin:
+                names.append("fill")  # leaving short of the band: the task fails
         if x["in1"] and x["fast1"]:
             names.append("rule5")
             t0 = x["t0"]
@@ -229,7 +233,7 @@ class Shield:
             if name == "rule7":  # g = cos(cone) - h1_z
                 out.append((math.cos(c.exit_heading_cone) - h1z, (0.0, 0.0), (0.0, -1.0)))
                 continue
-            if name == "stay":  # g = z1 - H(r1) + eps (its gradient is on the tip: rows())
+            if name in ("stay", "fill"):  # g = z1 - H(r1) + eps (gradient on the tip: rows())
                 out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
                 continue
             tr, tz = x["t1"]
@@ -269,7 +273,7 @@ class Shield:
                        surface_slope=np.array([0.0, x["slope1"]]))
         out = []
         for name in names:
-            if name == "stay":
+            if name in ("stay", "fill"):
                 out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
                 continue
             r = RULES[name](s, self.cfg, True)
@@ -296,7 +300,7 @@ class Shield:
         gs, bs = [], []
         for i in near:
             g, gt, gh = mg[i]
-            if names[i] == "stay":  # d(r1, z1)/da = dt J_tip diag(vmax)
+            if names[i] in ("stay", "fill"):  # d(r1, z1)/da = dt J_tip diag(vmax)
                 grad = (jt[1] - x["slope1"] * jt[0]) * self.dt
             else:
                 grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1

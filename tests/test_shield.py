@@ -11,6 +11,7 @@ from agents.envs import make_env
 from agents.expert import PlannerExpert
 from agents.rollout import rollout
 from excav_gym.shield import (
+    DEFAULT_RULES,
     SHIELD_RULES,
     RuleShield,
     Shield,
@@ -188,4 +189,17 @@ def test_rule_shield_wrapper_infos_and_time() -> None:
         obs, r, term, trunc, info = env.step(np.array([0.0, 0.3, 0.3, 0.3], np.float32))
         assert {"shield_delta", "shield_feasible", "shield_rows"} <= set(info)
     assert env.shield_time_s > 0 and env.shield.stats["decisions"] == 5
+    env.close()
+
+
+def test_fill_row_holds_the_tip_in_only_while_short_of_the_band() -> None:
+    env = make_env(("flat",))
+    env.reset(seed=0)
+    sh = Shield(env.unwrapped, rules=(*DEFAULT_RULES, "fill"))
+    x = {"in0": True, "in1": False, "fast1": False, "t1": (0.0, 0.0), "t0": None,
+         "kbf": 1.40, "lo": 1.50}
+    assert "fill" in sh._active(x)  # leaving at K_bf 1.40 of a band from 1.50: held in
+    assert "fill" not in sh._active({**x, "kbf": 1.55})  # in the band: free to leave
+    assert "fill" not in sh._active({**x, "in1": True})  # not a step out of the soil
+    assert "fill" not in Shield(env.unwrapped)._active(x)  # not a default row
     env.close()

@@ -128,7 +128,8 @@ class Shield:
     success), step and slope unchanged; so it is off by default."""
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
-                 rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False) -> None:
+                 rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False,
+                 accumulate: bool = False) -> None:
         bad = [r for r in rules if r not in SHIELD_RULES]
         if bad:
             raise ValueError(f"shield rules {bad} are not supported; allowed: "
@@ -140,7 +141,7 @@ class Shield:
                         "rule8": 0.0, "stay": 0.002, "fill": 0.002, **(margins or {})}
         self.fill_margin = 0.02  # K_bf: "fill" holds the tip in below band lo + this
         self.passes, self.tol = 4, 1e-3
-        self.relax = relax
+        self.relax, self.accumulate = relax, accumulate
         self.vmax = np.asarray(u.robot.vmax, dtype=float)
         self.dt = float(u.dt)
         self.eps = float(self.cfg.below_surface_eps)
@@ -333,10 +334,14 @@ class Shield:
         """``(action or None, rows, t0)``: the sequential projection of ``a`` with the rows
         of ``drop`` left out (and ``slack``), None when it fails."""
         cur, names, t_prev = a, (), None
+        kept_g, kept_b = np.zeros((0, 4)), np.zeros(0)  # rows of earlier passes (accumulate)
         for _ in range(self.passes):
             g, b, names, t_prev = self.rows(obs, cur, drop, slack)
             if not len(b) or float(np.max(g @ cur - b)) <= self.tol:
                 return cur, names, t_prev
+            if self.accumulate:  # no cycling between two active sets
+                g, b = np.vstack([kept_g, g]), np.concatenate([kept_b, b])
+                kept_g, kept_b = g, b
             cur, ok = project_box_halfspaces(a, g, b)
             if not ok:
                 break

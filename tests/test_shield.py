@@ -203,3 +203,23 @@ def test_fill_row_holds_the_tip_in_only_while_short_of_the_band() -> None:
     assert "fill" not in sh._active({**x, "in1": True})  # not a step out of the soil
     assert "fill" not in Shield(env.unwrapped)._active(x)  # not a default row
     env.close()
+
+
+def test_accumulated_rows_end_a_cycle_between_two_active_sets(monkeypatch) -> None:
+    env = make_env(("flat",))
+    obs, _ = env.reset(seed=0)
+
+    def rows(obs, a, drop=(), slack=None):  # which row is active depends on the action
+        if a[0] < 0.25:
+            return np.array([[-1.0, 0, 0, 0]]), np.array([-0.5]), ("rule5",), None  # a0 >= .5
+        return np.array([[0, -1.0, 0, 0]]), np.array([-0.5]), ("rule5",), None  # a1 >= .5
+
+    cycling, acc = Shield(env.unwrapped), Shield(env.unwrapped, accumulate=True)
+    for sh in (cycling, acc):
+        monkeypatch.setattr(sh, "rows", rows)
+    zero = np.zeros(4, np.float32)
+    assert cycling._sequential(obs, zero, ())[0] is None  # A, B, A, B: never settles
+    a = acc.project(obs, zero)
+    np.testing.assert_allclose(a[:2], [0.5, 0.5], atol=1e-6)  # both rows held at once
+    assert acc.last["shield_feasible"]
+    env.close()

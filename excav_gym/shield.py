@@ -125,7 +125,15 @@ class Shield:
     ``relax``: before a row is given up, loosen it by the least slack that keeps the
     others (bisection) instead of dropping it whole. Measured on the `wide` seed-0 policy,
     30 tasks each: steep 0.368 -> 0.305 cost per episode, trench 0.294 -> 0.356 (87 -> 83 %
-    success), step and slope unchanged; so it is off by default."""
+    success), step and slope unchanged; so it is off by default. ``accumulate``: each pass
+    keeps the rows of the earlier passes (no cycling between two active sets, e.g. the
+    ``fill`` row and rules 4/5). Same policy and tasks: held-out 0.223 -> 0.227 cost, trench
+    87 -> 83 %; off by default. The optional ``fill`` row (in ``rules``) holds the tip in
+    while it would leave the soil short of the band's lower edge + ``fill_margin``. Measured
+    (with and without ``accumulate``): steep 0.368 -> 0.277-0.304 cost, trench 0.294 ->
+    0.325-0.365, success unchanged. The near misses it aims at (steep tasks leaving 0.01
+    short of the band) stay: keeping the tip in conflicts with rule 5 there, and rule 5 is
+    kept before it. Not a default row."""
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
                  rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False,

@@ -248,7 +248,7 @@ class TrainConfig:
     timesteps: int = 10_000
     n_envs: int = 1
     seed: int = 0
-    train_terrains: tuple[str, ...] = ("flat", "slope")
+    train_terrains: tuple[str, ...] = ("wide",)
     checkpoint_every: int = 2000
     residual_scale: float = 0.3
     td3_noise: float = 0.02

@@ -6,7 +6,7 @@ warmstart: bc+demos
 timesteps: 10000
 n_envs: 1
 seed: 0
-train_terrains: [flat, slope]
+train_terrains: [wide]
 checkpoint_every: 2000
 residual_scale: 0.3
 td3_noise: 0.02

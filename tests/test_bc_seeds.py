@@ -32,7 +32,7 @@ def test_bc_seeds_rows_record_what_was_run_and_repeat_per_seed(tmp_path):
     res = json.loads(out.read_text())
     # the header records what was run: the config's BC settings, kinds and task seed
     assert res["algo"] == "td3" and res["episodes"] == 2 and res["eval_seed"] == 7
-    assert res["kinds"] == ["flat", "random"] and res["train_terrains"] == ["flat", "slope"]
+    assert res["kinds"] == ["flat", "random"] and res["train_terrains"] == ["wide"]
     assert res["bc"] == to_dict(load(cfg).bc) and res["bc"]["epochs"] == 2
     assert (res["demo_episodes"], res["demo_transitions"], res["demo_env_steps"]) == (
         d.n_episodes, len(d), d.steps_used)

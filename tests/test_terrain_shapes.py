@@ -112,7 +112,7 @@ def test_config_and_held_out_marks() -> None:
     cfg = TrainConfig(train_terrains=("wide",), eval=EvalConfig(terrains=("flat", "random",
                                                                           "mound")))
     assert cfg.held_out == ("mound",)
-    assert TrainConfig().held_out == ("random",)
+    assert TrainConfig().held_out == ()  # the default trains on wide, which draws random
     for bad in (("heldout",), ("mound",), ("wide", "flat")):
         with pytest.raises(ValueError):
             TrainConfig(train_terrains=bad)

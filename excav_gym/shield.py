@@ -328,11 +328,14 @@ class Shield:
         alone cannot be kept."""
         names, t_prev = (), None
         for k in range(len(DROP_ORDER) + 1):
+            if k and DROP_ORDER[k - 1] not in self.rules:
+                continue  # giving up a row this shield never has: the same rows again
             drop = DROP_ORDER[:k]
             found, names, t_prev = self._sequential(obs, a, drop)
             if found is not None:
                 return found, k == 0, names, t_prev
-            if self.relax and k < len(DROP_ORDER):  # before giving the rule up: its least slack
+            if self.relax and k < len(DROP_ORDER) and DROP_ORDER[k] in self.rules:
+                # before giving the rule up: its least slack
                 got = self._least_slack(obs, a, drop, DROP_ORDER[k])
                 if got is not None:
                     return (*got[:1], False, *got[1:])

@@ -120,9 +120,12 @@ def test_ctrl_c_saves_a_checkpoint_and_exits_cleanly(tiny):
                    .replace("checkpoint_every: 150", "checkpoint_every: 100000")
                    .replace("every: 150", "every: 0"))
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    # started with SIGINT ignored, as a shell leaves a background job (`python train.py &`):
+    # train.py must still stop on it
     p = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "--config", str(cfg), "--out",
                           str(run), "--demos", str(tiny["run"] / "demos.npz")], cwd=ROOT,
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     manifest = run / "checkpoints" / "latest.json"
     deadline = time.time() + 120
     while not manifest.is_file() and time.time() < deadline and p.poll() is None:

@@ -11,8 +11,11 @@ what ``--resume`` reads. :func:`new_run_dir`, :func:`check_resumable` and
 from __future__ import annotations
 
 import json
+import signal
 import time
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from excav_gym.fileio import atomic_write, write_json_atomic
@@ -124,3 +127,21 @@ def check_fresh(run_dir: Path) -> Path:
                          "--resume to continue it, or a new --out")
     return run_dir
 
+
+
+def _raise_interrupt(signum, frame):  # noqa: ARG001 -- SIGTERM stops like Ctrl-C
+    raise KeyboardInterrupt
+
+
+@contextmanager
+def stop_signals() -> Iterator[None]:
+    """Inside: SIGINT and SIGTERM raise ``KeyboardInterrupt`` (a training loop's cue to save a
+    checkpoint), also in a process started in the background, where the shell leaves SIGINT
+    ignored and Python never installs its handler; the previous handlers come back after."""
+    old = (signal.signal(signal.SIGINT, signal.default_int_handler),
+           signal.signal(signal.SIGTERM, _raise_interrupt))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old[0])
+        signal.signal(signal.SIGTERM, old[1])

@@ -25,7 +25,6 @@ import importlib.util
 import json
 import os
 import platform
-import signal
 import sys
 import time
 from dataclasses import dataclass
@@ -40,6 +39,7 @@ from agents.checkpoints import (
     new_run_dir,
     save_checkpoint,
     save_model,
+    stop_signals,
 )
 from agents.config import TrainConfig, dump
 from agents.config import load as load_config
@@ -321,10 +321,6 @@ def _dagger(model, cfg: TrainConfig, demos, run_dir: Path) -> list[dict]:
     return log
 
 
-def _interrupt(signum, frame):  # noqa: ARG001 -- SIGTERM stops training like Ctrl-C
-    raise KeyboardInterrupt
-
-
 def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
     from stable_baselines3.common.callbacks import CallbackList
 
@@ -356,15 +352,11 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
         if alpha > 0 or b.freeze_steps > 0 or b.actor_lr_scale != 1.0 or b.anchor > 0:
             cbs.append(ActorGuard(demos, alpha, b.freeze_steps, b.actor_lr_scale,
                                   b.batch_size, cfg.seed, b.reg_norm, b.anchor))
-    # Ctrl-C (SIGINT) and SIGTERM stop with a checkpoint, also when started in the
-    # background (`&`), where the shell leaves SIGINT ignored and Python never installs
-    # its KeyboardInterrupt handler
-    handlers = (signal.signal(signal.SIGINT, signal.default_int_handler),
-                signal.signal(signal.SIGTERM, _interrupt))
     try:
-        model.learn(total_timesteps=remaining, callback=CallbackList(cbs),
-                    reset_num_timesteps=plan.resume is None and model.num_timesteps == 0,
-                    log_interval=10)
+        with stop_signals():  # Ctrl-C / SIGTERM: a checkpoint, also for a background run
+            model.learn(total_timesteps=remaining, callback=CallbackList(cbs),
+                        reset_num_timesteps=plan.resume is None and model.num_timesteps == 0,
+                        log_interval=10)
     except KeyboardInterrupt:
         cbs[0]._on_training_end()
         entry = save_checkpoint(model, run_dir, model.num_timesteps, {"phase": "interrupted"})
@@ -372,9 +364,6 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
         _say(f"\ninterrupted at step {entry['steps']}: checkpoint saved in "
              f"{run_dir / 'checkpoints'}; continue with --resume --out {run_dir}")
         return 130
-    finally:
-        signal.signal(signal.SIGINT, handlers[0])
-        signal.signal(signal.SIGTERM, handlers[1])
     if cfg.eval.every > 0 and (not curve.points or curve.points[-1]["steps"] < model.num_timesteps):
         curve.record(model.num_timesteps, model)
     return 0

@@ -45,7 +45,6 @@ import json
 import os
 import platform
 import shutil
-import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -348,10 +347,6 @@ def write_run_json(cfg: TrenchTrainConfig, run_dir: Path, steps: int,
         "steps": int(steps), "seed": cfg.seed, "interrupted": bool(interrupted)})
 
 
-def _interrupt(signum, frame):  # SIGTERM: stop as Ctrl-C does (checkpoint, model.zip)
-    raise KeyboardInterrupt
-
-
 def _deploy(cfg: TrenchTrainConfig, run_dir: Path, steps: int, interrupted: bool = False) -> Path:
     """``model.zip`` <- ``best_model.zip`` (``deploy: best``, when there is one) or
     ``final_model.zip``, and ``run.json``; returns the source."""
@@ -372,7 +367,7 @@ def execute(plan: Plan, say=print) -> int:
     from agents import demos as demos_mod
     from agents.algos import OFF_POLICY, load_model, make_model
     from agents.callbacks import ActorGuard, Checkpointer, ProgressBar
-    from agents.checkpoints import save_checkpoint, save_model
+    from agents.checkpoints import save_checkpoint, save_model, stop_signals
     from agents.warmstart import WARM_STARTS
 
     torch.set_num_threads(1)
@@ -433,11 +428,10 @@ def execute(plan: Plan, say=print) -> int:
                               max(b.freeze_steps - model.num_timesteps, 0), b.actor_lr_scale,
                               b.batch_size, cfg.seed, b.reg_norm, b.anchor))
     if remaining > 0:
-        handlers = (signal.signal(signal.SIGINT, signal.default_int_handler),  # also under &
-                    signal.signal(signal.SIGTERM, _interrupt))
         try:
-            model.learn(total_timesteps=remaining, callback=CallbackList(cbs),
-                        reset_num_timesteps=plan.resume is None, log_interval=5)
+            with stop_signals():  # Ctrl-C / SIGTERM: a checkpoint, also for a background run
+                model.learn(total_timesteps=remaining, callback=CallbackList(cbs),
+                            reset_num_timesteps=plan.resume is None, log_interval=5)
         except KeyboardInterrupt:
             cbs[0]._on_training_end()
             entry = save_checkpoint(model, run_dir, model.num_timesteps, {"phase": "interrupted"})
@@ -448,9 +442,6 @@ def execute(plan: Plan, say=print) -> int:
                 f"with --resume --out {run_dir}")
             venv.close()
             return 130
-        finally:
-            signal.signal(signal.SIGINT, handlers[0])
-            signal.signal(signal.SIGTERM, handlers[1])
     if cfg.eval_every > 0 and (not curve.points or curve.points[-1]["steps"] < model.num_timesteps):
         curve.record(model.num_timesteps, model)
     venv.close()

@@ -20,31 +20,37 @@ golden = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(golden)
 DATA = json.loads(golden.GOLDEN.read_text())
 
-ATOL = 1e-7  # float reordering in a refactor may move the last bits, never a plan
+ATOL = 1e-7  # float reordering in a refactor may move the last bits, never an episode
+# A plan is an optimizer's stopping point: on another CPU (an AMD host against the Intel one
+# that recorded golden.json) SLSQP's iterates differ in the last bits and it stops elsewhere
+# within its tolerance. Measured: K_bf 7e-6 relative, joints 1e-3 rad, knot times 0.25 %
+# (a length plan's duration is nearly free). A real change of behaviour moves far more.
+PLAN_TOL = {"rtol": 5e-3, "atol": 2e-3}
+TIGHT = {"rtol": 1e-6, "atol": ATOL}
 
 
-def _close(a, b, path: str) -> None:
+def _close(a, b, path: str, tol: dict[str, float] = TIGHT) -> None:
     if isinstance(a, dict):
         assert set(a) == set(b), f"{path}: keys differ: {sorted(set(a) ^ set(b))}"
         for k in a:
-            _close(a[k], b[k], f"{path}.{k}")
+            _close(a[k], b[k], f"{path}.{k}", tol)
     elif isinstance(a, list):
         assert len(a) == len(b), f"{path}: length {len(a)} != {len(b)}"
         if a and all(isinstance(x, int | float) for x in a):
-            np.testing.assert_allclose(a, b, rtol=1e-6, atol=ATOL, err_msg=path)
+            np.testing.assert_allclose(a, b, err_msg=path, **tol)
         else:
             for i, (x, y) in enumerate(zip(a, b, strict=True)):
-                _close(x, y, f"{path}[{i}]")
+                _close(x, y, f"{path}[{i}]", tol)
     elif isinstance(a, bool) or isinstance(a, str) or a is None:
         assert a == b, f"{path}: {a!r} != {b!r}"
     else:
-        np.testing.assert_allclose(a, b, rtol=1e-6, atol=ATOL, err_msg=path)
+        np.testing.assert_allclose(a, b, err_msg=path, **tol)
 
 
 @pytest.mark.parametrize("i", range(len(DATA["plans"])))
 def test_plan_unchanged(i: int) -> None:
     entry = DATA["plans"][i]
-    _close(entry["result"], golden.plan_case(entry["case"]), f"plan{i}")
+    _close(entry["result"], golden.plan_case(entry["case"]), f"plan{i}", PLAN_TOL)
 
 
 @pytest.mark.parametrize("i", range(len(DATA["episodes"])))
@@ -59,3 +65,11 @@ def test_golden_comparison_can_fail() -> None:
     bumped["rewards"][3] += 1e-4
     with pytest.raises(AssertionError):
         _close(entry, bumped, "episode0")
+
+
+def test_golden_plan_comparison_can_fail() -> None:
+    entry = DATA["plans"][0]["result"]
+    bumped = json.loads(json.dumps(entry))
+    bumped["kbf"] *= 1.01
+    with pytest.raises(AssertionError):
+        _close(entry, bumped, "plan0", PLAN_TOL)

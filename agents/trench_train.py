@@ -23,18 +23,20 @@ One env step is one dig cycle (a semi-MDP), so ``timesteps`` counts cycles. The 
    point on ``curve_episodes`` seeded training terrains (seeds ``curve_seed + i``,
    disjoint from the demonstrations' and from the evaluation's 10000+ / 20000+ used in
    ``docs/results/paper/productivity/scheduler.md``), ``learning_curve.json``;
-4. ``final_model.zip``, ``best_model.zip`` (the best curve point: highest success rate,
-   then lowest mean total time) and what ``python -m agents.productivity --policy
+4. ``final_model.zip``, ``best_model.zip`` (the best curve point, :func:`selection_key`:
+   highest success rate, then lowest mean total time + ``w_cost / w_time`` s per unit of
+   mean rule cost) and what ``python -m agents.productivity --policy
    RUN_DIR`` loads: ``model.zip`` (``deploy``: ``best`` or ``final``) and ``run.json``
    (``algo``, ``env: "trench"``, the env configuration, ``deploy``, steps). Ctrl-C or
    SIGTERM during RL saves a checkpoint and still deploys ``model.zip`` (``run.json``
    ``interrupted: true``), exit code 130; ``--resume --out RUN_DIR [--timesteps N]`` goes on.
 
 The env is ``UR5Trench-v0`` with ``env`` (a :class:`~excav_gym.envs.trench_cycle.TrenchConfig`;
-the job's default differs from the env's in one field: ``objective: length``, the
+the job's default differs from the env's in two fields: ``objective: length``, the
 planner objective of every dig - about 15x cheaper per cycle than ``time`` on one core
 and the one with which the procedure finishes the paper's region, see
-``docs/results/paper/productivity/README.md``).
+``docs/results/paper/productivity/README.md``; and ``w_cost: 0.5`` (:data:`TRAIN_W_COST`),
+so that the rule cost is in the reward the scheduler learns from).
 """
 
 from __future__ import annotations
@@ -82,8 +84,13 @@ def _bc_defaults() -> BCConfig:
                     freeze_steps=100, actor_lr_scale=0.3, anchor=10.0)
 
 
+TRAIN_W_COST = 0.5
+"""The trench job's ``TrenchConfig.w_cost`` (reward per unit of a cycle's rule cost): a
+cycle of cost 2 (a bad dig) is as bad as an infeasible request; the env's default is 0."""
+
+
 def _env_defaults() -> TrenchConfig:
-    return TrenchConfig(objective="length")
+    return TrenchConfig(objective="length", w_cost=TRAIN_W_COST)
 
 
 @dataclass(frozen=True)
@@ -104,8 +111,8 @@ class TrenchTrainConfig:
     demo_seed: int = 5000
     demos_file: str | None = None
     runway: float = 0.2
-    eval_every: int = 250
-    curve_episodes: int = 6
+    eval_every: int = 200
+    curve_episodes: int = 12
     curve_seed: int = 7000
     deploy: str = "best"
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
@@ -275,13 +282,19 @@ class CurveEvaluator:
                 "episodes": len(eps)}
 
 
-def _curve(evaluate, every: int, path: Path, points, best: Path):
+def selection_key(p: dict, s_per_cost: float) -> tuple:
+    """A curve point's rank: completion first, then the shortest total time with the rule
+    cost counted as ``s_per_cost`` seconds per unit (the reward's ``w_cost / w_time``)."""
+    return (p["success_rate"], -(p["mean_total_time"] + s_per_cost * p["mean_cost"]))
+
+
+def _curve(evaluate, every: int, path: Path, points, best: Path, s_per_cost: float = 0.0):
     from agents.callbacks import LearningCurve
 
     class TrenchCurve(LearningCurve):
         @staticmethod
-        def _key(p: dict) -> tuple:  # completion first, then the shortest total time
-            return (p["success_rate"], -p["mean_total_time"])
+        def _key(p: dict) -> tuple:
+            return selection_key(p, s_per_cost)
 
     return TrenchCurve(evaluate, every, path, points, best=best)
 
@@ -411,8 +424,10 @@ def execute(plan: Plan, say=print) -> int:
             save_model(model, run_dir / "warmstart_model.zip")
         write_json_atomic(run_dir / "warmstart.json", info)
         save_checkpoint(model, run_dir, 0, {"phase": "warmstart"})
+    e = cfg.env
+    s_per_cost = e.w_cost / e.w_time if e.w_time > 0 else 0.0
     curve = _curve(CurveEvaluator(cfg), cfg.eval_every, run_dir / "learning_curve.json",
-                   points, run_dir / "best_model.zip")
+                   points, run_dir / "best_model.zip", s_per_cost)
     if cfg.eval_every > 0 and not curve.points:
         p = curve.record(model.num_timesteps, model)
         say(f"before RL: success {p['success_rate']:.0%}, {p['mean_cycles']:.2f} cycles, "

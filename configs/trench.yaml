@@ -4,7 +4,8 @@
 #   python train.py --env trench --config configs/trench.yaml --out runs/trench-sac
 # Every key is checked: a key that does not exist is an error naming it. env is the
 # UR5Trench-v0 configuration (excav_gym.envs.trench_cycle.TrenchConfig); it differs from
-# the env's defaults only in objective: length (the planner objective of every dig).
+# the env's defaults in objective: length (the planner objective of every dig) and
+# w_cost: 0.5 (the rule cost in the reward).
 algo: sac
 warmstart: bc+demos
 timesteps: 800
@@ -15,8 +16,8 @@ demo_episodes: 20
 demo_seed: 5000
 demos_file: null
 runway: 0.2
-eval_every: 250
-curve_episodes: 6
+eval_every: 200
+curve_episodes: 12
 curve_seed: 7000
 deploy: best
 algo_kwargs: {}
@@ -63,6 +64,7 @@ env:
   w_removed: 1.0
   w_time: 0.02
   infeasible_penalty: 1.0
+  w_cost: 0.5
   soil:
     density: 1000.0
     friction_angle: 0.5585053606381855

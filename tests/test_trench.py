@@ -161,6 +161,22 @@ def test_one_cycle_digs_dumps_and_conserves_volume(env):
     assert env.observation_space.contains(obs) and not trunc
 
 
+def test_w_cost_charges_the_cycle_rule_cost_in_the_reward(env):
+    act = env.unwrapped.action_for(0.62, 2.0)
+    env.reset(seed=3)
+    _, r0, *_, i0 = env.step(act)
+    e = UR5TrenchEnv(terrain="flat:-0.1", config={**FAST, "w_cost": 2.0})
+    try:
+        e.reset(seed=3)
+        _, r1, *_, i1 = e.step(act)
+    finally:
+        e.close()
+    assert i1["cost"] == i0["cost"] and i0["feasible"]
+    assert r1 == pytest.approx(r0 - 2.0 * i0["cost"])
+    with pytest.raises(ValueError, match="w_cost"):
+        TrenchConfig(w_cost=-1.0)
+
+
 def test_determinism_per_seed(env):
     out = []
     for _ in range(2):

@@ -145,3 +145,14 @@ _SEEN: list = []
 def _record_job(argv, prog):
     _SEEN.append((argv, prog))
     return 0
+
+
+def test_selection_key_ranks_completion_then_time_plus_cost():
+    from agents.trench_train import selection_key
+
+    fast_dirty = {"success_rate": 1.0, "mean_total_time": 60.0, "mean_cost": 1.0}
+    slow_clean = {"success_rate": 1.0, "mean_total_time": 70.0, "mean_cost": 0.0}
+    failing = {"success_rate": 0.8, "mean_total_time": 30.0, "mean_cost": 0.0}
+    assert selection_key(slow_clean, 25.0) > selection_key(fast_dirty, 25.0)
+    assert selection_key(fast_dirty, 0.0) > selection_key(slow_clean, 0.0)
+    assert selection_key(fast_dirty, 25.0) > selection_key(failing, 25.0)

@@ -69,7 +69,8 @@ class TrenchConfig:
     ``+- kbf_band``). Poses: see :mod:`excav_gym.envs.trench_cycle`. Planner:
     ``objective`` (``"time"``: the paper's time-optimal digs), ``n_starts``,
     ``max_iter``, ``entry_offsets`` (the expert's). Reward: ``w_removed`` per bucket
-    volume removed from above the target, ``w_time`` per second, ``infeasible_penalty``.
+    volume removed from above the target, ``w_time`` per second, ``infeasible_penalty``,
+    ``w_cost`` per unit of the cycle's rule cost (0: the rules only in ``info``).
     """
 
     region: tuple[float, float] = (0.4, 0.8)
@@ -99,6 +100,7 @@ class TrenchConfig:
     w_removed: float = 1.0
     w_time: float = 0.02
     infeasible_penalty: float = 1.0
+    w_cost: float = 0.0
     soil: SoilParams = field(default_factory=SoilParams)
 
     def __post_init__(self) -> None:
@@ -108,7 +110,7 @@ class TrenchConfig:
         if not (is_finite(self.target_height) and -0.3 < self.target_height < 0.2):
             fail("target_height", self.target_height, "a height in (-0.3, 0.2) m")
         for name in ("tolerance", "region_half_width", "kbf_band", "infeasible_time",
-                     "w_removed", "w_time", "infeasible_penalty"):
+                     "w_removed", "w_time", "infeasible_penalty", "w_cost"):
             nonneg(name, getattr(self, name))
         for name in ("start_clearance", "ready_height", "lift_height", "dump_height"):
             positive(name, getattr(self, name))

@@ -17,8 +17,9 @@ the target (highest node of each of ``profile_points`` bins along ``x``, divided
 done / ``max_cycles``, last cycle's collected volume / bucket volume (all clipped).
 
 Reward: ``w_removed * removed / V_bucket - w_time * cycle_time -
-infeasible_penalty * (request infeasible)``, ``removed`` the drop of the region's volume
-above the target height this cycle (m^3).
+infeasible_penalty * (request infeasible) - w_cost * cost``, ``removed`` the drop of the
+region's volume above the target height this cycle (m^3), ``cost`` the cycle's eight rule
+costs summed (``info["cost"]``; ``w_cost`` is 0 by default, the trench job sets it).
 
 Success (``is_success``, terminates): every grid node of the region - ``x`` in
 ``[region[0], region[1]]`` and ``|y - y_c| <= region_half_width`` (0.02 m; ``y_c`` the
@@ -233,9 +234,9 @@ class UR5TrenchEnv(gym.Env):
         self._cycles += 1
         self._last_collected = res.collected_volume
         self._kbf_req = kbf
-        reward = (c.w_removed * removed / self._vbucket - c.w_time * res.cycle_time
-                  - (0.0 if res.feasible else c.infeasible_penalty))
         info = self._info(res, removed)
+        reward = (c.w_removed * removed / self._vbucket - c.w_time * res.cycle_time
+                  - (0.0 if res.feasible else c.infeasible_penalty) - c.w_cost * info["cost"])
         self.last_cycle = res
         terminated = bool(info["region_done"])
         truncated = not terminated and self._cycles >= c.max_cycles

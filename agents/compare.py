@@ -7,15 +7,16 @@ For each seed it trains (``agents.train``, no evaluation of its own):
 * ``penalty``: the default job (``cost_penalty`` 5; its ``warmstart_model.zip`` is the
   *clone*: behaviour cloning + demos, before RL);
 * ``lagrangian``: the same with ``--constraint lagrangian --cost-budget B`` (same demos);
-* ``dagger``: trained on the wider family (``train_terrains: [wide]``) with DAgger rounds
-  after cloning, then RL as the default job;
+* ``dagger``: on the wider family (``train_terrains: [wide]``, the default job's since
+  2026-12-17) with DAgger rounds after cloning, then RL as the default job;
 
 and evaluates ``planner``, ``clone``, ``penalty RL``, ``lagrangian RL``, ``DAgger`` and
 ``shielded`` (the penalty policy through :class:`~excav_gym.shield.ShieldedAgent`) on
 ``episodes`` tasks of each kind (``flat, slope, random`` and the held-out shapes of
 :mod:`excav_gym.terrain_shapes`). Writes ``OUT/seed<N>/evaluation/results.{json,md}`` and
 ``OUT/comparison.{json,md}`` (means over seeds, the cost relative to the planner's on the
-same tasks, decision time)::
+same tasks, decision time). With ``--planner-from`` the taken planner episodes go into
+every seed's results too, after the stale-draw check of ``agents.evaluate``::
 
     python -m agents.compare --out runs/compare                     # the full run
     python -m agents.compare --out runs/smoke --smoke               # minutes: tiny budgets
@@ -177,16 +178,17 @@ def main(argv=None) -> int:
         base = from_mapping(TrainConfig, merge(to_dict(base), SMOKE))
     if a.timesteps is not None:
         base = dataclasses.replace(base, timesteps=a.timesteps)
-    planner_rows = None
+    planner_rows, planner_eps = None, None
     if a.planner_from is not None:
         from agents.evaluate import agent_rows, planner_episodes_from
 
         try:
-            eps = planner_episodes_from(a.planner_from, kinds, a.episodes, base.eval.seed)
+            planner_eps = planner_episodes_from(a.planner_from, kinds, a.episodes,
+                                                base.eval.seed)
         except ValueError as err:
             print(f"error: {err}", file=sys.stderr)
             return 2
-        planner_rows = agent_rows("planner", eps, kinds, base.train_terrains)
+        planner_rows = agent_rows("planner", planner_eps, kinds, base.train_terrains)
     a.out.mkdir(parents=True, exist_ok=True)
     per_seed, t0 = [], time.perf_counter()
     for seed in seeds:
@@ -199,6 +201,15 @@ def main(argv=None) -> int:
         res = evaluate_agents(specs, kinds, a.episodes, cfg.eval.seed, cfg.train_terrains,
                               log=a.out / f"seed{seed}" / "evaluation" / "episodes.jsonl",
                               log_key=key)
+        if planner_eps is not None:  # the taken episodes must be this run's task draws
+            from agents.evaluate import check_same_tasks
+
+            unchecked = check_same_tasks(planner_eps, res["episodes"])
+            if unchecked:
+                print(f"note: {unchecked} planner episodes from {a.planner_from} carry no "
+                      "start (q0) to compare with this run's tasks", file=sys.stderr)
+            res["episodes"]["planner"] = planner_eps
+            res["rows"] += planner_rows
         write_results(a.out / f"seed{seed}" / "evaluation", res,
                       {"title": f"issue-16 comparison, seed {seed}", "kinds": list(kinds),
                        "episodes_per_kind": a.episodes, "smoke": a.smoke})

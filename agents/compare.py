@@ -6,9 +6,10 @@ For each seed it trains (``agents.train``, no evaluation of its own):
 
 * ``penalty``: the default job (``cost_penalty`` 5; its ``warmstart_model.zip`` is the
   *clone*: behaviour cloning + demos, before RL);
-* ``lagrangian``: the same with ``--constraint lagrangian --cost-budget B`` (same demos);
+* ``lagrangian``: the same with ``--constraint lagrangian --cost-budget B``;
 * ``dagger``: on the wider family (``train_terrains: [wide]``, the default job's since
-  2026-12-17) with DAgger rounds after cloning, then RL as the default job;
+  2026-12-17) with DAgger rounds after cloning, then RL as the default job
+  (a variant whose demonstrations would be the penalty run's takes its ``demos.npz``);
 
 and evaluates ``planner``, ``clone``, ``penalty RL``, ``lagrangian RL``, ``DAgger`` and
 ``shielded`` (the penalty policy through :class:`~excav_gym.shield.ShieldedAgent`) on
@@ -57,6 +58,13 @@ def variants(base: TrainConfig, budget: float, dagger_rounds: int) -> dict[str, 
             "dagger": over({"train_terrains": ["wide"], "bc": {"dagger_rounds": dagger_rounds}})}
 
 
+def _same_demos(cfg: TrainConfig, other: TrainConfig | None) -> bool:
+    """Whether ``cfg`` would collect the very demonstrations ``other`` collects (same
+    demos settings, expert, env and training kinds): then it takes ``other``'s file."""
+    return other is not None and all(
+        getattr(cfg, f) == getattr(other, f) for f in ("demos", "expert", "env", "train_terrains"))
+
+
 def train_all(cfgs: dict[str, TrainConfig], out: Path) -> dict[str, Path]:
     from agents.train import execute, prepare
 
@@ -64,7 +72,8 @@ def train_all(cfgs: dict[str, TrainConfig], out: Path) -> dict[str, Path]:
     for name, cfg in cfgs.items():
         run = out / name
         if not (run / "final_model.zip").is_file():
-            if name == "lagrangian" and (out / "penalty" / "demos.npz").is_file():
+            if name != "penalty" and _same_demos(cfg, cfgs.get("penalty")) and (
+                    out / "penalty" / "demos.npz").is_file():
                 cfg = dataclasses.replace(cfg, demos=dataclasses.replace(
                     cfg.demos, file=str(out / "penalty" / "demos.npz")))
             if run.exists():

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from agents.compare import KINDS, SMOKE, summary, variants
+from agents.compare import KINDS, SMOKE, _same_demos, summary, variants
 from agents.config import TrainConfig, from_mapping, merge, to_dict
 
 
@@ -28,6 +28,14 @@ def test_variants_differ_only_where_named() -> None:
     assert smoke.timesteps < base.timesteps and smoke.demos.episodes < base.demos.episodes
     assert set(KINDS) >= {"flat", "slope", "random", "mound", "trench", "step", "bumps", "tilt",
                           "steep"}
+
+
+def test_variants_share_the_penalty_runs_demonstrations_only_when_identical() -> None:
+    v = variants(TrainConfig(seed=1), 0.05, 3)
+    assert _same_demos(v["lagrangian"], v["penalty"]) and _same_demos(v["dagger"], v["penalty"])
+    flat_slope = variants(TrainConfig(train_terrains=("flat", "slope")), 0.05, 3)
+    assert not _same_demos(flat_slope["dagger"], flat_slope["penalty"])  # dagger draws wide
+    assert not _same_demos(v["penalty"], None)
 
 
 def test_summary_means_over_seeds_and_cost_ratio() -> None:

@@ -351,13 +351,31 @@ def _write_command(run_dir: Path, command, resumed: bool) -> None:
         " ".join(h["argv"]) for h in history if isinstance(h, dict)) + "\n")
 
 
+def seconds_per_cost(env: TrenchConfig) -> float:
+    """The reward's price of a unit of rule cost in seconds (``w_cost / w_time``)."""
+    return env.w_cost / env.w_time if env.w_time > 0 else 0.0
+
+
+def deployed_point(run_dir: Path, cfg: TrenchTrainConfig) -> int | None:
+    """The cycle of the curve point ``best_model.zip`` holds (the first best by
+    :func:`selection_key`, as the curve saved it), or ``None`` without a curve."""
+    path = run_dir / "learning_curve.json"
+    points = json.loads(path.read_text()) if path.is_file() else []
+    if not points:
+        return None
+    keys = [selection_key(p, seconds_per_cost(cfg.env)) for p in points]
+    return int(points[keys.index(max(keys))]["steps"])
+
+
 def write_run_json(cfg: TrenchTrainConfig, run_dir: Path, steps: int,
                    interrupted: bool = False) -> Path:
-    """``run.json``: what :func:`agents.productivity.load_policy` reads."""
+    """``run.json``: what :func:`agents.productivity.load_policy` reads (and, with
+    ``deploy: best``, ``deployed_steps``: the cycle of the deployed curve point)."""
+    extra = {"deployed_steps": deployed_point(run_dir, cfg) if cfg.deploy == "best" else int(steps)}
     return write_json_atomic(run_dir / "run.json", {
         "algo": cfg.algo, "env": "trench", "env_id": ENV_ID, "env_config": to_dict(cfg.env),
         "terrain": cfg.terrain, "warmstart": cfg.warmstart, "deploy": cfg.deploy,
-        "steps": int(steps), "seed": cfg.seed, "interrupted": bool(interrupted)})
+        "steps": int(steps), "seed": cfg.seed, "interrupted": bool(interrupted), **extra})
 
 
 def _deploy(cfg: TrenchTrainConfig, run_dir: Path, steps: int, interrupted: bool = False) -> Path:
@@ -424,10 +442,8 @@ def execute(plan: Plan, say=print) -> int:
             save_model(model, run_dir / "warmstart_model.zip")
         write_json_atomic(run_dir / "warmstart.json", info)
         save_checkpoint(model, run_dir, 0, {"phase": "warmstart"})
-    e = cfg.env
-    s_per_cost = e.w_cost / e.w_time if e.w_time > 0 else 0.0
     curve = _curve(CurveEvaluator(cfg), cfg.eval_every, run_dir / "learning_curve.json",
-                   points, run_dir / "best_model.zip", s_per_cost)
+                   points, run_dir / "best_model.zip", seconds_per_cost(cfg.env))
     if cfg.eval_every > 0 and not curve.points:
         p = curve.record(model.num_timesteps, model)
         say(f"before RL: success {p['success_rate']:.0%}, {p['mean_cycles']:.2f} cycles, "

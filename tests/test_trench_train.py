@@ -89,6 +89,8 @@ def test_trains_end_to_end_and_productivity_loads_it(tmp_path, algo):
     meta = json.loads((run / "run.json").read_text())
     assert meta["algo"] == algo and meta["env"] == "trench"
     assert meta["env_config"]["objective"] == "length" and meta["steps"] >= 6
+    curve_steps = [p["steps"] for p in json.loads((run / "learning_curve.json").read_text())]
+    assert meta["deployed_steps"] in curve_steps  # the curve point model.zip holds
     assert json.loads((run / "status.json").read_text())["state"] == "complete"
     assert load_config(run / "config.yaml").algo == algo  # config.yaml reads back
     ws = json.loads((run / "warmstart.json").read_text())

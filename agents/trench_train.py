@@ -371,11 +371,12 @@ def write_run_json(cfg: TrenchTrainConfig, run_dir: Path, steps: int,
                    interrupted: bool = False) -> Path:
     """``run.json``: what :func:`agents.productivity.load_policy` reads (and, with
     ``deploy: best``, ``deployed_steps``: the cycle of the deployed curve point)."""
-    extra = {"deployed_steps": deployed_point(run_dir, cfg) if cfg.deploy == "best" else int(steps)}
+    deployed = deployed_point(run_dir, cfg) if cfg.deploy == "best" else int(steps)
     return write_json_atomic(run_dir / "run.json", {
         "algo": cfg.algo, "env": "trench", "env_id": ENV_ID, "env_config": to_dict(cfg.env),
         "terrain": cfg.terrain, "warmstart": cfg.warmstart, "deploy": cfg.deploy,
-        "steps": int(steps), "seed": cfg.seed, "interrupted": bool(interrupted), **extra})
+        "steps": int(steps), "seed": cfg.seed, "interrupted": bool(interrupted),
+        "deployed_steps": deployed})
 
 
 def _deploy(cfg: TrenchTrainConfig, run_dir: Path, steps: int, interrupted: bool = False) -> Path:

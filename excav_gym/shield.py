@@ -133,16 +133,24 @@ class Shield:
     (with and without ``accumulate``): steep 0.368 -> 0.277-0.304 cost, trench 0.294 ->
     0.325-0.365, success unchanged. The near misses it aims at (steep tasks leaving 0.01
     short of the band) stay: keeping the tip in conflicts with rule 5 there, and rule 5 is
-    kept before it. Not a default row."""
+    kept before it. Not a default row. ``drop_order``: the order rows are given up in
+    (:data:`DROP_ORDER`; a row not named is never given up). Measured with ``fill`` kept
+    over rule 5 (order rule4, stay, rule5, rule3, rule7, rule8) on the current default
+    policy, seed 0, 30 steep tasks (2026-12-20, AMD host): 17/30 successes as with the
+    default shield, cost per episode 0.276 -> 5.26. The early exits became arm contacts
+    and clearance failures: holding the tip in on a slope rising towards the robot drags
+    the arm into it. Kept as an option for such trials, not a default."""
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
                  rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False,
-                 accumulate: bool = False) -> None:
-        bad = [r for r in rules if r not in SHIELD_RULES]
-        if bad:
-            raise ValueError(f"shield rules {bad} are not supported; allowed: "
-                             f"{', '.join(SHIELD_RULES)}")
+                 accumulate: bool = False, drop_order: tuple[str, ...] = DROP_ORDER) -> None:
+        for what, names in (("rules", rules), ("drop_order", drop_order)):
+            bad = [r for r in names if r not in SHIELD_RULES]
+            if bad:
+                raise ValueError(f"shield {what} {bad} are not supported; allowed: "
+                                 f"{', '.join(SHIELD_RULES)}")
         self.rules = frozenset(rules)
+        self.drop_order = tuple(drop_order)
         self.u = u
         self.cfg = u.rules
         self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
@@ -327,16 +335,17 @@ class Shield:
         Returns ``(action, ok, rows, t0)``; the policy's action clipped when even rule 5
         alone cannot be kept."""
         names, t_prev = (), None
-        for k in range(len(DROP_ORDER) + 1):
-            if k and DROP_ORDER[k - 1] not in self.rules:
+        order = self.drop_order
+        for k in range(len(order) + 1):
+            if k and order[k - 1] not in self.rules:
                 continue  # giving up a row this shield never has: the same rows again
-            drop = DROP_ORDER[:k]
+            drop = order[:k]
             found, names, t_prev = self._sequential(obs, a, drop)
             if found is not None:
                 return found, k == 0, names, t_prev
-            if self.relax and k < len(DROP_ORDER) and DROP_ORDER[k] in self.rules:
+            if self.relax and k < len(order) and order[k] in self.rules:
                 # before giving the rule up: its least slack
-                got = self._least_slack(obs, a, drop, DROP_ORDER[k])
+                got = self._least_slack(obs, a, drop, order[k])
                 if got is not None:
                     return (*got[:1], False, *got[1:])
         return a, False, names, t_prev

@@ -121,6 +121,25 @@ def test_rows_are_dropped_in_order_when_no_action_keeps_them_all(monkeypatch) ->
     env.close()
 
 
+def test_drop_order_decides_which_row_is_given_up(monkeypatch) -> None:
+    env = make_env(("flat",))
+    obs, _ = env.reset(seed=0)
+    g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # rule 4: a0 <= -0.5, rule 5: a0 >= 0.5
+
+    def rows(obs, a, drop=(), slack=None):
+        keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
+        return g_all[keep], np.array([-0.5, -0.5])[keep], tuple(("rule4", "rule5")[i]
+                                                                 for i in keep), None
+
+    sh = Shield(env.unwrapped, drop_order=("rule5", "rule4"))
+    monkeypatch.setattr(sh, "rows", rows)
+    a = sh.project(obs, np.zeros(4, np.float32))
+    assert a[0] == pytest.approx(-0.5) and sh.last["shield_rows"] == ("rule4",)
+    with pytest.raises(ValueError, match="drop_order.*rule9"):
+        Shield(env.unwrapped, drop_order=("rule9",))
+    env.close()
+
+
 def test_relax_loosens_the_first_dropped_row_by_its_least_slack(monkeypatch) -> None:
     env = make_env(("flat",))
     obs, _ = env.reset(seed=0)

@@ -102,18 +102,21 @@ def test_stay_row_is_the_tip_depth_linearised() -> None:
     env.close()
 
 
+def _conflicting_rows(obs, a, drop=(), slack=None):
+    """A fake ``Shield.rows``: rule 4 ``a0 <= -0.5`` (loosened by its ``slack``) against
+    rule 5 ``a0 >= 0.5``; no action keeps both."""
+    names = ("rule4", "rule5")
+    keep = [i for i, n in enumerate(names) if n not in drop]
+    g = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])
+    b = np.array([-0.5 + (slack or {}).get("rule4", 0.0), -0.5])
+    return g[keep], b[keep], tuple(names[i] for i in keep), None
+
+
 def test_rows_are_dropped_in_order_when_no_action_keeps_them_all(monkeypatch) -> None:
     env = make_env(("flat",))
     obs, _ = env.reset(seed=0)
     sh = Shield(env.unwrapped)
-    g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # a0 <= -0.5 and a0 >= 0.5
-
-    def rows(obs, a, drop=(), slack=None):
-        keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
-        names = tuple(("rule4", "rule5")[i] for i in keep)
-        return g_all[keep], np.array([-0.5, -0.5])[keep], names, None
-
-    monkeypatch.setattr(sh, "rows", rows)
+    monkeypatch.setattr(sh, "rows", _conflicting_rows)
     a = sh.project(obs, np.zeros(4, np.float32))
     assert a[0] == pytest.approx(0.5)  # rule 5's row kept, rule 4's given up
     assert sh.last["shield_rows"] == ("rule5",) and not sh.last["shield_feasible"]
@@ -124,15 +127,8 @@ def test_rows_are_dropped_in_order_when_no_action_keeps_them_all(monkeypatch) ->
 def test_drop_order_decides_which_row_is_given_up(monkeypatch) -> None:
     env = make_env(("flat",))
     obs, _ = env.reset(seed=0)
-    g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # rule 4: a0 <= -0.5, rule 5: a0 >= 0.5
-
-    def rows(obs, a, drop=(), slack=None):
-        keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
-        return g_all[keep], np.array([-0.5, -0.5])[keep], tuple(("rule4", "rule5")[i]
-                                                                 for i in keep), None
-
     sh = Shield(env.unwrapped, drop_order=("rule5", "rule4"))
-    monkeypatch.setattr(sh, "rows", rows)
+    monkeypatch.setattr(sh, "rows", _conflicting_rows)
     a = sh.project(obs, np.zeros(4, np.float32))
     assert a[0] == pytest.approx(-0.5) and sh.last["shield_rows"] == ("rule4",)
     with pytest.raises(ValueError, match="drop_order.*rule9"):
@@ -143,17 +139,10 @@ def test_drop_order_decides_which_row_is_given_up(monkeypatch) -> None:
 def test_relax_loosens_the_first_dropped_row_by_its_least_slack(monkeypatch) -> None:
     env = make_env(("flat",))
     obs, _ = env.reset(seed=0)
-    g_all = np.array([[1.0, 0, 0, 0], [-1.0, 0, 0, 0]])  # rule 4: a0 <= -0.5, rule 5: a0 >= 0.5
-
-    def rows(obs, a, drop=(), slack=None):
-        keep = [i for i, n in enumerate(("rule4", "rule5")) if n not in drop]
-        b = np.array([-0.5 + (slack or {}).get("rule4", 0.0), -0.5])
-        return g_all[keep], b[keep], tuple(("rule4", "rule5")[i] for i in keep), None
-
     policy = np.array([1.0, 0.0, 0.0, 0.0], np.float32)  # keeps rule 5, breaks rule 4 by 1.5
     plain, relaxed = Shield(env.unwrapped), Shield(env.unwrapped, relax=True)
     for sh in (plain, relaxed):
-        monkeypatch.setattr(sh, "rows", rows)
+        monkeypatch.setattr(sh, "rows", _conflicting_rows)
     assert plain.project(obs, policy)[0] == pytest.approx(1.0)  # rule 4 given up whole
     a = relaxed.project(obs, policy)  # rule 4 broken only as far as rule 5 forces: a0 = 0.5
     assert a[0] == pytest.approx(0.5, abs=2.0 / 2**8) and a[0] >= 0.5 - 1e-9

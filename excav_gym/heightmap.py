@@ -146,12 +146,7 @@ class Heightmap:
 
     def height(self, x: Any, y: Any) -> np.ndarray:
         """Terrain height (m) at world ``(x, y)``; broadcasts, clamps outside the grid."""
-        i, j, s, t, _, _ = self._locate(x, y)
-        h = self.heights
-        z = (1.0 - s) * ((1.0 - t) * h[i, j] + t * h[i, j + 1]) + s * (
-            (1.0 - t) * h[i + 1, j] + t * h[i + 1, j + 1]
-        )
-        return np.asarray(z)
+        return self._height(*self._corners(x, y)[:6])
 
     def gradient(self, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray]:
         """Exact ``(dz/dx, dz/dy)`` (m/m) of the bilinear surface at world ``(x, y)``.
@@ -159,14 +154,27 @@ class Heightmap:
         Piecewise per cell (border points use the cell chosen by :meth:`_locate`).
         Outside the grid the clamped direction has zero derivative.
         """
+        return self._gradient(*self._corners(x, y))
+
+    def height_gradient(self, x: Any, y: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`height` and :meth:`gradient` at once (one cell lookup): ``(z, dz/dx, dz/dy)``."""
+        c = self._corners(x, y)
+        return (self._height(*c[:6]), *self._gradient(*c))
+
+    def _corners(self, x: Any, y: Any) -> tuple[np.ndarray, ...]:
+        """In-cell fractions, the four corner heights of each point's cell, inside masks."""
         i, j, s, t, in_x, in_y = self._locate(x, y)
         h = self.heights
-        dzdx = ((1.0 - t) * (h[i + 1, j] - h[i, j]) + t * (h[i + 1, j + 1] - h[i, j + 1])) / (
-            self.resolution
-        )
-        dzdy = ((1.0 - s) * (h[i, j + 1] - h[i, j]) + s * (h[i + 1, j + 1] - h[i + 1, j])) / (
-            self.resolution
-        )
+        return s, t, h[i, j], h[i, j + 1], h[i + 1, j], h[i + 1, j + 1], in_x, in_y
+
+    @staticmethod
+    def _height(s, t, h00, h01, h10, h11) -> np.ndarray:
+        z = (1.0 - s) * ((1.0 - t) * h00 + t * h01) + s * ((1.0 - t) * h10 + t * h11)
+        return np.asarray(z)
+
+    def _gradient(self, s, t, h00, h01, h10, h11, in_x, in_y) -> tuple[np.ndarray, np.ndarray]:
+        dzdx = ((1.0 - t) * (h10 - h00) + t * (h11 - h01)) / self.resolution
+        dzdy = ((1.0 - s) * (h01 - h00) + s * (h11 - h10)) / self.resolution
         return np.asarray(np.where(in_x, dzdx, 0.0)), np.asarray(np.where(in_y, dzdy, 0.0))
 
     def normal(self, x: Any, y: Any) -> np.ndarray:
@@ -187,8 +195,8 @@ class Heightmap:
         nrm = plane.normal
         x, y = x + off * nrm[0], y + off * nrm[1]
         d = plane.direction
-        zx, zy = self.gradient(x, y)
-        return self.height(x, y), np.asarray(zx * d[0] + zy * d[1])
+        z, zx, zy = self.height_gradient(x, y)
+        return z, np.asarray(zx * d[0] + zy * d[1])
 
     def volume_above(self, base: Any = 0.0) -> float:
         """Signed volume (m^3) of the terrain above ``base`` (m; scalar or ``[nx, ny]``).

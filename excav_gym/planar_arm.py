@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from excav_gym.pairs import stack2
 from excav_gym.plane import DigPlane
 
 LINKS = {"upper_arm": 1, "forearm": 2, "wrist": 3}
@@ -26,14 +27,15 @@ LINKS = {"upper_arm": 1, "forearm": 2, "wrist": 3}
 
 
 def _rot_xz(v: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """Rotate ``(x, z)`` pairs ``v [..., 2]`` about ``+y`` by ``theta [...]``."""
+    """Rotate ``(x, z)`` pairs ``v [..., 2]`` (or one constant pair ``[2]``) about ``+y`` by
+    ``theta [...]``."""
     c, s = np.cos(theta), np.sin(theta)
-    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
+    return stack2(c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1])
 
 
 def _perp(v: np.ndarray) -> np.ndarray:
     """d/dtheta of a rotation about +y applied to ``(x, z)``: ``(z, -x)``."""
-    return np.stack([v[..., 1], -v[..., 0]], axis=-1)
+    return stack2(v[..., 1], -v[..., 0])
 
 
 @dataclass(frozen=True)
@@ -94,12 +96,12 @@ class PlanarArm:
         j2 = np.broadcast_to(self._xz(self.j2), q.shape[:-1] + (2,))
         c = self._xz(point.c)
         if point.link == 1:
-            return [j2, j2 + _rot_xz(np.broadcast_to(c, j2.shape), q2)]
-        j3 = j2 + _rot_xz(np.broadcast_to(self._xz(self.a2), j2.shape), q2)
+            return [j2, j2 + _rot_xz(c, q2)]
+        j3 = j2 + _rot_xz(self._xz(self.a2), q2)
         if point.link == 2:
-            return [j2, j3, j3 + _rot_xz(np.broadcast_to(c, j2.shape), q2 + q3)]
-        j4 = j3 + _rot_xz(np.broadcast_to(self._xz(self.a3), j2.shape), q2 + q3)
-        return [j2, j3, j4, j4 + _rot_xz(np.broadcast_to(c, j2.shape), q2 + q3 + q4)]
+            return [j2, j3, j3 + _rot_xz(c, q2 + q3)]
+        j4 = j3 + _rot_xz(self._xz(self.a3), q2 + q3)
+        return [j2, j3, j4, j4 + _rot_xz(c, q2 + q3 + q4)]
 
     def point_rz_jacobian(self, q: np.ndarray, point: ArmPoint) -> tuple[np.ndarray, np.ndarray]:
         """``(r, z) [..., 2]`` of ``point`` and its Jacobian ``[..., 2, 4]`` w.r.t. ``q``.
@@ -124,20 +126,21 @@ class PlanarArm:
         q = np.asarray(q, dtype=float)
         q2, q3, q4 = q[..., 1], q[..., 2], q[..., 3]
         j2 = np.broadcast_to(self._xz(self.j2), q.shape[:-1] + (2,))
-        j3 = j2 + _rot_xz(np.broadcast_to(self._xz(self.a2), j2.shape), q2)
-        j4 = j3 + _rot_xz(np.broadcast_to(self._xz(self.a3), j2.shape), q2 + q3)
+        j3 = j2 + _rot_xz(self._xz(self.a2), q2)
+        j4 = j3 + _rot_xz(self._xz(self.a3), q2 + q3)
         joints = (j2, j3, j4)
         angles = (q2, q2 + q3, q2 + q3 + q4)
-        ps, js = [], []
-        for pt in points:
-            base = joints[pt.link - 1]
-            p = base + _rot_xz(np.broadcast_to(self._xz(pt.c), j2.shape), angles[pt.link - 1])
-            jac = np.zeros(q.shape[:-1] + (2, 4))
+        n_pts = len(points)
+        ps = np.empty((n_pts,) + q.shape[:-1] + (2,))
+        js = np.zeros((n_pts,) + q.shape[:-1] + (2, 4))
+        for i, pt in enumerate(points):
+            p = joints[pt.link - 1] + _rot_xz(self._xz(pt.c), angles[pt.link - 1])
             for k in range(pt.link):
-                jac[..., :, k + 1] = _perp(p - joints[k])
-            ps.append(p)
-            js.append(jac)
-        return np.stack(ps), np.stack(js)
+                d = p - joints[k]
+                js[i, ..., 0, k + 1] = d[..., 1]  # _perp(p - J_k) = (z, -x)
+                js[i, ..., 1, k + 1] = -d[..., 0]
+            ps[i] = p
+        return ps, js
 
     def heading_angle(self, q: np.ndarray) -> np.ndarray:
         """Heading angle ``atan2(h_z, h_r)`` (rad, unwrapped: offset - (q2+q3+q4))."""
@@ -147,7 +150,7 @@ class PlanarArm:
     def heading(self, q: np.ndarray) -> np.ndarray:
         """Unit heading ``(h_r, h_z) [..., 2]`` in the digging plane."""
         a = self.heading_angle(q)
-        return np.stack([np.cos(a), np.sin(a)], axis=-1)
+        return stack2(np.cos(a), np.sin(a))
 
     def tip_rz(self, q: np.ndarray) -> np.ndarray:
         """Bucket-tip ``(r, z)`` for ``q [..., 4]``."""

@@ -22,6 +22,8 @@ from typing import Any
 
 import numpy as np
 
+from excav_gym.pairs import stack2
+
 
 @dataclass(frozen=True)
 class DigPlane:
@@ -83,7 +85,7 @@ class DigPlane:
         """World vectors ``[..., 3]`` to in-plane components ``[..., 2]``."""
         v = np.asarray(v, dtype=float)
         r = v[..., 0] * np.cos(self.swing) + v[..., 1] * np.sin(self.swing)
-        return np.stack([r, v[..., 2]], axis=-1)
+        return stack2(r, v[..., 2])
 
     def vec_to_world(self, v: np.ndarray) -> np.ndarray:
         """In-plane vectors ``[..., 2]`` to world ``[..., 3]``."""

@@ -17,10 +17,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from excav_gym.config import RuleConfig
+from excav_gym.pairs import stack2
 
 _EPS = 1e-12
 
@@ -44,16 +46,16 @@ class DigSamples:
     def m(self) -> int:
         return int(self.p.shape[0])
 
-    @property
+    @cached_property
     def normal(self) -> np.ndarray:
-        """Upward terrain normal ``[m, 2]`` under each tip."""
+        """Upward terrain normal ``[m, 2]`` under each tip (computed once)."""
         s = np.asarray(self.surface_slope, dtype=float)
-        n = np.stack([-s, np.ones_like(s)], axis=-1)
+        n = stack2(-s, 1.0)
         return n / np.sqrt(1.0 + s * s)[:, None]
 
-    @property
+    @cached_property
     def depth(self) -> np.ndarray:
-        """Tip depth below the surface ``[m]`` (m, > 0 below)."""
+        """Tip depth below the surface ``[m]`` (m, > 0 below; computed once)."""
         return self.surface_z - self.p[:, 1]
 
 
@@ -161,10 +163,7 @@ def rule3_exit_translation(s: DigSamples, cfg: RuleConfig, jac: bool = False) ->
 def _turn_clockwise(v: np.ndarray, tol: float, normalise: bool, jac: bool):
     """Margins ``cross(v_i, v_{i+1}) - tol`` for consecutive directions, with gradients."""
     m = v.shape[0]
-    if normalise:
-        u, _, du = _unit(v)
-    else:
-        u, du = v, np.broadcast_to(np.eye(2), (m, 2, 2))
+    u, du = _unit(v)[::2] if normalise else (v, None)
     a, b = u[:-1], u[1:]
     g = _cross(a, b) - tol
     if not jac:
@@ -173,10 +172,14 @@ def _turn_clockwise(v: np.ndarray, tol: float, normalise: bool, jac: bool):
     d = np.zeros((k, m, 2))
     rows = np.arange(k)
     # d cross / d a = (b_z, -b_r), d cross / d b = (-a_z, a_r); chain through unit().
-    ga = np.stack([b[:, 1], -b[:, 0]], axis=-1)
-    gb = np.stack([-a[:, 1], a[:, 0]], axis=-1)
-    d[rows, rows] = np.einsum("ki,kij->kj", ga, du[:-1])
-    d[rows, rows + 1] = np.einsum("ki,kij->kj", gb, du[1:])
+    ga = stack2(b[:, 1], -b[:, 0])
+    gb = stack2(-a[:, 1], a[:, 0])
+    if normalise:
+        d[rows, rows] = np.einsum("ki,kij->kj", ga, du[:-1])
+        d[rows, rows + 1] = np.einsum("ki,kij->kj", gb, du[1:])
+    else:  # d unit / dv is the identity
+        d[rows, rows] = ga
+        d[rows, rows + 1] = gb
     return g, d
 
 
@@ -203,8 +206,8 @@ def rule5_no_push_behind_plate(s: DigSamples, cfg: RuleConfig, jac: bool = False
     if jac:
         rows = np.arange(m)
         # d(-cross(u, h))/du = -(h_z, -h_r); d/dh = -(-u_z, u_r)
-        gu = -np.stack([s.h[:, 1], -s.h[:, 0]], axis=-1)
-        gh = -np.stack([-u[:, 1], u[:, 0]], axis=-1)
+        gu = -stack2(s.h[:, 1], -s.h[:, 0])
+        gh = -stack2(-u[:, 1], u[:, 0])
         dt[rows, rows] = np.where(below[:, None], np.einsum("ki,kij->kj", gu, du), 0.0)
         dh[rows, rows] = np.where(below[:, None], gh, 0.0)
     return RuleMargins(g, dp, dt, dh)
@@ -248,6 +251,20 @@ RULES: dict[str, RuleFn] = {
     "rule8": rule8_heading_turns_clockwise,
 }
 """Rule name -> margin function; the single source of the eight rules."""
+
+RULE_INPUTS: dict[str, tuple[str, ...]] = {
+    "rule1": ("p",),
+    "rule2": ("t",),
+    "rule3": ("t",),
+    "rule4": ("t",),
+    "rule5": ("t", "h"),
+    "rule6": ("h",),
+    "rule7": ("h",),
+    "rule8": ("h",),
+}
+"""Rule name -> the sampled quantities (tip ``p``, translation ``t``, heading ``h``) its
+margins vary with; its Jacobians with respect to the others are zero (a chain rule through
+them may be skipped)."""
 
 ENTRY_RULES: tuple[str, ...] = ("rule1", "rule2", "rule6")
 """Rules on the dig's first sample (the entry): on the surface, translation and heading in."""

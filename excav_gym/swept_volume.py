@@ -49,7 +49,7 @@ def swept_volume(
 
     ``normal`` is the digging plane's unit horizontal normal ``[2]`` (world x, y): the
     direction across the cutting edge. ``terrain`` answers ``height`` on arrays (and
-    ``gradient`` when ``gradient=True``: a :class:`TerrainGradientQuery`). With
+    ``height_gradient`` when ``gradient=True``: a :class:`TerrainGradientQuery`). With
     ``gradient=True`` the exact derivative with respect to every tip coordinate is returned
     (the clipping at the surface is treated as a kink: the derivative of a clipped sample
     is 0).
@@ -62,7 +62,11 @@ def swept_volume(
     dy = width / len(offs)
     xs = tips[:, 0, None] + offs[None, :] * nrm[0]  # [m, l]
     ys = tips[:, 1, None] + offs[None, :] * nrm[1]
-    depth = terrain.height(xs, ys) - tips[:, 2, None]
+    if gradient:
+        z, gx, gy = cast(TerrainGradientQuery, terrain).height_gradient(xs, ys)
+    else:
+        z = terrain.height(xs, ys)
+    depth = z - tips[:, 2, None]
     below = depth > 0.0
     h = np.where(below, depth, 0.0)
     seg = np.diff(tips[:, :2], axis=0)  # [m-1, 2]
@@ -76,7 +80,6 @@ def swept_volume(
     wdx = np.zeros(len(tips))
     wdx[:-1] += 0.5 * dx
     wdx[1:] += 0.5 * dx
-    gx, gy = cast(TerrainGradientQuery, terrain).gradient(xs, ys)
     coef = np.where(below, dy * wdx[:, None], 0.0)  # [m, l]
     grad[:, 0] += np.sum(coef * gx, axis=1)
     grad[:, 1] += np.sum(coef * gy, axis=1)

@@ -44,3 +44,7 @@ class TerrainGradientQuery(TerrainQuery, Protocol):
         """``(dz/dx, dz/dy)`` (m/m) of the bilinear surface at world ``(x, y)``; zero along
         a clamped direction outside the grid."""
         ...
+
+    def height_gradient(self, x: Any, y: Any) -> tuple[Any, Any, Any]:
+        """``height`` and ``gradient`` at once: ``(z, dz/dx, dz/dy)`` (one cell lookup)."""
+        ...

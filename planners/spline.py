@@ -28,6 +28,7 @@ from functools import lru_cache
 import numpy as np
 
 __all__ = [
+    "FractionSampler",
     "MixedSpline",
     "SplineWeights",
     "coefficient_weights",
@@ -202,12 +203,19 @@ def _solve(dt: np.ndarray, derivatives: bool) -> tuple[_Template, np.ndarray, np
     return tpl, x, dx
 
 
-def _basis(tpl: _Template, seg: np.ndarray, tau: np.ndarray, dt_seg: np.ndarray) -> np.ndarray:
-    """Evaluation rows ``[4, k, size]`` for position, velocity, acceleration and jerk."""
-    k = seg.size
+def _powers(seg: np.ndarray, tau: np.ndarray) -> np.ndarray:
+    """``dt``-free part of the evaluation rows: ``[4, k, 6]`` = ``tau**(j - m)`` times the
+    falling factorial, for derivative order ``m`` and power ``j``."""
     powers = tau[:, None, None] ** np.maximum(_J[None, :, None] - np.arange(4)[None, None, :], 0)
-    # powers[k, j, m] = tau**(j - m); times falling factorial and 1/dt**m
-    vals = powers.transpose(2, 0, 1) * _FALL[:, None, :]
+    return powers.transpose(2, 0, 1) * _FALL[:, None, :]
+
+
+def _basis(tpl: _Template, seg: np.ndarray, tau: np.ndarray, dt_seg: np.ndarray,
+           powers: np.ndarray | None = None) -> np.ndarray:
+    """Evaluation rows ``[4, k, size]`` for position, velocity, acceleration and jerk
+    (``powers``: :func:`_powers` of ``seg, tau`` if already known)."""
+    k = seg.size
+    vals = _powers(seg, tau) if powers is None else powers.copy()
     vals /= dt_seg[None, :, None] ** np.arange(4)[:, None, None]
     e = np.zeros((4, k, tpl.size + 1))
     e[:, np.arange(k)[:, None], tpl.pad_col[seg]] = vals
@@ -215,13 +223,13 @@ def _basis(tpl: _Template, seg: np.ndarray, tau: np.ndarray, dt_seg: np.ndarray)
 
 
 def _weights(dt: np.ndarray, seg: np.ndarray, tau: np.ndarray,
-             derivatives: bool) -> SplineWeights:
+             derivatives: bool, powers: np.ndarray | None = None) -> SplineWeights:
     tpl, x, dx = _solve(dt, derivatives)
     n, k = dt.size, seg.size
     knots = np.concatenate([[0.0], np.cumsum(dt)])
     dt_seg = dt[seg]
     t = knots[seg] + tau * dt_seg
-    e = _basis(tpl, seg, tau, dt_seg).reshape(4 * k, tpl.size)
+    e = _basis(tpl, seg, tau, dt_seg, powers).reshape(4 * k, tpl.size)
     pos, vel, acc, jerk = (e @ x).reshape(4, k, n + 1)
     if dx is None:
         return SplineWeights(t, seg, tau, pos, vel, acc, jerk)
@@ -265,6 +273,24 @@ def spline_weights_at_fractions(dt: np.ndarray, seg: np.ndarray, tau: np.ndarray
     dt = _check_dt(dt)
     seg, tau = _check_fractions(seg, tau, dt.size)
     return _weights(dt, seg, tau, derivatives)
+
+
+class FractionSampler:
+    """:func:`spline_weights_at_fractions` at fixed ``seg``/``tau`` for ``n`` segments, for
+    many ``dt``: the fractions are checked once and their powers kept (the optimizer's
+    samples)."""
+
+    def __init__(self, n: int, seg: np.ndarray, tau: np.ndarray) -> None:
+        self.n = int(n)
+        self.seg, self.tau = _check_fractions(seg, tau, self.n)
+        self._powers = _powers(self.seg, self.tau)
+
+    def weights(self, dt: np.ndarray, derivatives: bool = True) -> SplineWeights:
+        """The weights (and ``d/d dt``) for intervals ``dt [n]`` (s)."""
+        dt = _check_dt(dt)
+        if dt.size != self.n:
+            raise ValueError(f"dt has {dt.size} intervals; this sampler is for n = {self.n}")
+        return _weights(dt, self.seg, self.tau, derivatives, self._powers)
 
 
 def spline_weights_at_times(dt: np.ndarray, t: np.ndarray,

@@ -20,6 +20,7 @@ from excav_gym.config import RuleConfig
 from excav_gym.rules import (
     ENTRY_RULES,
     EXIT_RULES,
+    RULE_INPUTS,
     RULES,
     DigSamples,
     evaluate_rules,
@@ -423,3 +424,26 @@ def test_path_translations_are_central_inside_and_one_sided_at_the_ends() -> Non
     t = path_translations(p)
     np.testing.assert_allclose(t, [[1, 0], [1.5, 0.5], [2.5, 1.5], [3, 2]])
     np.testing.assert_allclose(path_translation_matrix(4) @ p, t)
+
+
+def test_rule_inputs_name_every_quantity_a_rule_varies_with() -> None:
+    """:data:`RULE_INPUTS` is a fact about the margins: moving any quantity a rule does not
+    list leaves its margins unchanged, and its returned Jacobian there is zero."""
+    rng = np.random.default_rng(11)
+    k = math.tan(8 * DEG)
+    sc = scoop(m=10, surface_slope=k)
+    h = _dirs(sc.ha)
+
+    def build(p, t, h):
+        return path_samples(p, h, 0.002 + k * (p[:, 0] - 0.6), np.full(len(p), k), t=t)
+
+    base = {"p": sc.p, "t": sc.t, "h": h}
+    res = evaluate_rules(build(**base), jac=True)
+    assert set(RULE_INPUTS) == set(RULES)
+    for name, inputs in RULE_INPUTS.items():
+        for field in "pth":
+            moved = dict(base, **{field: base[field] + rng.normal(scale=1e-7, size=(10, 2))})
+            changed = not np.array_equal(RULES[name](build(**moved), CFG, False).g, res[name].g)
+            assert changed == (field in inputs), (name, field)
+            if field not in inputs:
+                assert not np.any(getattr(res[name], "d" + field)), (name, field)

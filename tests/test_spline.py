@@ -12,6 +12,7 @@ from hypothesis.extra.numpy import arrays
 from numpy.polynomial import Polynomial
 
 from planners.spline import (
+    FractionSampler,
     MixedSpline,
     coefficient_weights,
     fractions_uniform,
@@ -269,3 +270,19 @@ _Q = np.zeros((4, 2))
 def test_bad_inputs(call, message: str) -> None:
     with pytest.raises(ValueError, match=re.escape(message)):
         call()
+
+
+def test_fraction_sampler_gives_the_weights_of_spline_weights_at_fractions():
+    """The optimizer's sampler (fractions checked once, powers kept) is the same map."""
+    rng = np.random.default_rng(3)
+    seg, tau = fractions_uniform(6, 4)
+    sampler = FractionSampler(6, seg, tau)
+    for _ in range(3):
+        dt = rng.uniform(0.3, 2.0, 6)
+        a, b = sampler.weights(dt), spline_weights_at_fractions(dt, seg, tau)
+        for f in ("t", "pos", "vel", "acc", "jerk", "dpos", "dvel", "dacc", "dt_dt"):
+            np.testing.assert_array_equal(getattr(a, f), getattr(b, f), err_msg=f)
+    with pytest.raises(ValueError, match="n = 6"):
+        sampler.weights(np.ones(5))
+    with pytest.raises(ValueError, match="seg"):
+        FractionSampler(3, seg, tau)

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from excav_gym.rules import RULES
+from excav_gym.rules import RULE_INPUTS, RULES
 from planners.problem.layout import NJ
 from planners.problem.samples import Samples
 from planners.problem.setting import Setting
@@ -50,6 +50,35 @@ def ks_min(c: np.ndarray, jac: np.ndarray, rho: float = KS_RHO) -> tuple[np.ndar
     val = cmin - np.log(s) / rho
     w = e / s
     return np.array([val]), (w @ jac)[None, :]
+
+
+def ks_min_blocks(
+    c: np.ndarray, jac: np.ndarray, starts: np.ndarray, rho: float = KS_RHO
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`ks_min` of many contiguous groups at once: ``[B * G]``, ``[B * G, nx]``.
+
+    ``c [B, m]`` and ``jac [B, m, nx]`` hold ``B`` blocks of ``m`` margins; ``starts [G]``
+    (increasing, from 0) cut each block into ``G`` contiguous groups. Rows are block-major
+    (block 0's groups first), as a loop over blocks and then groups would give them.
+    """
+    b, m = c.shape
+    flat_starts = (np.arange(b)[:, None] * m + np.asarray(starts)[None, :]).ravel()
+    sizes = np.diff(np.append(flat_starts, b * m))
+    cf = c.ravel()
+    cmin = np.minimum.reduceat(cf, flat_starts)
+    e = np.exp(-rho * (cf - np.repeat(cmin, sizes)))
+    total = np.add.reduceat(e, flat_starts)
+    val = cmin - np.log(total) / rho
+    w = e / np.repeat(total, sizes)
+    grad = np.add.reduceat(w[:, None] * jac.reshape(b * m, -1), flat_starts, axis=0)
+    return val, grad
+
+
+def group_starts(groups: list[np.ndarray], m: int) -> np.ndarray:
+    """First index of each group, after checking that the groups cut ``0..m-1`` in order."""
+    if not np.array_equal(np.concatenate(groups), np.arange(m)):
+        raise ValueError("sample groups must be contiguous and cover every sample in order")
+    return np.array([g[0] for g in groups])
 
 
 @dataclass(frozen=True)
@@ -93,15 +122,17 @@ class Rule(Constraint):
     def __init__(self, name: str) -> None:
         self.name = name
         self.fn = RULES[name]
+        self.inputs = tuple("pth".index(v) for v in RULE_INPUTS[name])
 
     def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
         r = self.fn(s.dig, setting.rules, s.jac)
         if not s.jac:
             return Margins(-r.g)
-        px, tx, hx = s.dig_jacobians
+        wrt = s.dig_jacobians  # d p, d t, d h / dx
+        parts = (r.dp, r.dt, r.dh)
         k = len(r.g)
-        j = -(r.dp.reshape(k, -1) @ px + r.dt.reshape(k, -1) @ tx + r.dh.reshape(k, -1) @ hx)
-        return Margins(-r.g, j)
+        j = sum(parts[i].reshape(k, -1) @ wrt[i] for i in self.inputs)  # the others are zero
+        return Margins(-r.g, -j)
 
 
 class FillFactor(Constraint):
@@ -172,14 +203,9 @@ class JointRate(Constraint):
         if all(g.size == 1 for g in groups):  # one row per sample: KS of one value is itself
             idx = np.concatenate(groups)
             return c[:, :, idx].reshape(-1), j[:, :, idx].reshape(-1, nx)
-        cs, js = [], []
-        for sign in range(2):
-            for jn in range(NJ):
-                for rows in groups:
-                    ck, jk = ks_min(c[sign, jn, rows], j[sign, jn, rows])
-                    cs.append(ck)
-                    js.append(jk)
-        return np.concatenate(cs), np.concatenate(js)
+        m_s = c.shape[-1]
+        return ks_min_blocks(c.reshape(2 * NJ, m_s), j.reshape(2 * NJ, m_s, nx),
+                             group_starts(groups, m_s))
 
 
 class JointPositions(Constraint):
@@ -225,8 +251,7 @@ class Clearance(Constraint):
         n_pts = len(setting.arm.points)
         gap = m.value.reshape(n_pts, -1)
         jac = m.jac.reshape(n_pts, gap.shape[1], -1)
-        cs, js = zip(*(ks_min(gap[i], jac[i]) for i in range(n_pts)), strict=True)
-        return np.concatenate(cs), np.concatenate(js)
+        return ks_min_blocks(gap, jac, np.array([0]))
 
 
 CONSTRAINTS: tuple[Constraint, ...] = (

@@ -15,6 +15,7 @@ from planners.problem.constraints import CONSTRAINTS, Constraint
 from planners.problem.layout import Layout
 from planners.problem.samples import Evaluation, optimizer_fractions
 from planners.problem.setting import Setting
+from planners.spline import FractionSampler
 
 
 class Problem:
@@ -31,6 +32,7 @@ class Problem:
         self.setting = setting
         self.constraints = tuple(c for c in constraints if c.in_optimizer)
         self.seg, self.tau = optimizer_fractions(layout.n, per_segment)
+        self.sampler = FractionSampler(layout.n, self.seg, self.tau)
         self._ev: Evaluation | None = None
         self._cons: tuple[np.ndarray, np.ndarray] | None = None
         self.n_evals = 0
@@ -39,7 +41,7 @@ class Problem:
         """The samples of ``x`` (recomputed only when ``x`` changes)."""
         x = np.asarray(x, dtype=float)
         if self._ev is None or not np.array_equal(self._ev.x, x):
-            self._ev = Evaluation(x.copy(), self.layout, self.setting, self.seg, self.tau)
+            self._ev = Evaluation(x.copy(), self.layout, self.setting, self.sampler)
             self._cons = None
             self.n_evals += 1
         return self._ev

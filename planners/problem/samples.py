@@ -21,11 +21,12 @@ from typing import Protocol
 
 import numpy as np
 
+from excav_gym.pairs import stack2
 from excav_gym.rules import DigSamples, path_samples, path_translation_matrix, path_translations
 from excav_gym.swept_volume import fill_factor, swept_volume
 from planners.problem.layout import NJ, Layout
 from planners.problem.setting import Setting
-from planners.spline import fractions_uniform, spline_weights_at_fractions
+from planners.spline import FractionSampler, fractions_uniform
 
 END_TAU = 0.02
 """Fraction of the first/last segment of the extra optimizer samples next to both ends."""
@@ -103,19 +104,20 @@ def linear_jac(w: np.ndarray, dw: np.ndarray, q: np.ndarray, layout: Layout) -> 
 class Evaluation:
     """The optimizer's samples of decision vector ``x``, with exact derivatives (lazy).
 
-    ``seg``/``tau``: sample segments and fractions (:func:`optimizer_fractions`).
+    ``sampler``: the spline at the sample fractions (:func:`optimizer_fractions`).
     ``Q [n+1, 3]``, ``dt [n]``: the split ``x``; ``w``: spline weights at the samples;
     ``q [m, 3]`` and ``q_x [m, 3, nx]``: sampled joints and their derivatives.
     """
 
     jac = True
 
-    def __init__(self, x: np.ndarray, layout: Layout, setting: Setting, seg, tau) -> None:
+    def __init__(self, x: np.ndarray, layout: Layout, setting: Setting,
+                 sampler: FractionSampler) -> None:
         self.x = np.asarray(x, dtype=float)
         self.layout = layout
         self.s = setting
         self.Q, self.dt = layout.split(self.x)
-        self.w = spline_weights_at_fractions(self.dt, seg, tau, derivatives=True)
+        self.w = sampler.weights(self.dt, derivatives=True)
         self.q = self.w.pos @ self.Q  # [m, 3]
         self.q_x = linear_jac(self.w.pos, self.w.dpos, self.Q, layout)
         self.q4 = np.concatenate([np.full((len(self.q), 1), setting.swing), self.q], axis=1)
@@ -133,9 +135,9 @@ class Evaluation:
     def heading(self) -> tuple[np.ndarray, np.ndarray]:
         """Unit heading ``[m, 2]`` and its derivative ``[m, 2, nx]``."""
         ang = self.s.arm.heading_angle(self.q4)
-        h = np.stack([np.cos(ang), np.sin(ang)], axis=-1)
+        h = stack2(np.cos(ang), np.sin(ang))
         ang_x = -self.q_x.sum(axis=1)  # [m, nx]
-        perp = np.stack([-h[:, 1], h[:, 0]], axis=-1)
+        perp = stack2(-h[:, 1], h[:, 0])
         return h, perp[:, :, None] * ang_x[:, None, :]
 
     @cached_property
@@ -164,7 +166,7 @@ class Evaluation:
             tips, self.s.plane.normal, self.s.terrain, self.s.bucket_width, self.s.n_slices, True
         )
         d = self.s.plane.direction
-        g_rz = np.stack([sv.grad[:, 0] * d[0] + sv.grad[:, 1] * d[1], sv.grad[:, 2]], axis=-1)
+        g_rz = stack2(sv.grad[:, 0] * d[0] + sv.grad[:, 1] * d[1], sv.grad[:, 2])
         k = fill_factor(sv.volume, self.s.bucket_volume)
         return k, np.einsum("mc,mcx->x", g_rz, p_x) / self.s.bucket_volume
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from functools import cached_property
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -69,14 +69,17 @@ def path_translations(p: np.ndarray) -> np.ndarray:
     return np.concatenate([p[1:2] - p[:1], 0.5 * (p[2:] - p[:-2]), p[-1:] - p[-2:-1]], axis=0)
 
 
+@lru_cache(maxsize=32)
 def path_translation_matrix(m: int) -> np.ndarray:
-    """The linear map ``[m, m]`` of :func:`path_translations` (``t = D @ p``)."""
+    """The linear map ``[m, m]`` of :func:`path_translations` (``t = D @ p``; read-only,
+    cached per ``m``)."""
     d = np.zeros((m, m))
     d[0, :2] = (-1.0, 1.0)
     d[-1, -2:] = (-1.0, 1.0)
     i = np.arange(1, m - 1)
     d[i, i - 1] = -0.5
     d[i, i + 1] = 0.5
+    d.flags.writeable = False
     return d
 
 
@@ -108,6 +111,11 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     d = (eye - u[..., :, None] * u[..., None, :]) / safe[..., None, None]
     d = np.where((n > _EPS)[..., None, None], d, 0.0)
     return u, n, d
+
+
+def _vec_mat(v: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Row vectors times matrices, ``v [k, 2] @ m [k, 2, 2] -> [k, 2]``."""
+    return v[:, 0, None] * m[:, 0] + v[:, 1, None] * m[:, 1]
 
 
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -175,8 +183,8 @@ def _turn_clockwise(v: np.ndarray, tol: float, normalise: bool, jac: bool):
     ga = stack2(b[:, 1], -b[:, 0])
     gb = stack2(-a[:, 1], a[:, 0])
     if normalise:
-        d[rows, rows] = np.einsum("ki,kij->kj", ga, du[:-1])
-        d[rows, rows + 1] = np.einsum("ki,kij->kj", gb, du[1:])
+        d[rows, rows] = _vec_mat(ga, du[:-1])
+        d[rows, rows + 1] = _vec_mat(gb, du[1:])
     else:  # d unit / dv is the identity
         d[rows, rows] = ga
         d[rows, rows + 1] = gb
@@ -208,7 +216,7 @@ def rule5_no_push_behind_plate(s: DigSamples, cfg: RuleConfig, jac: bool = False
         # d(-cross(u, h))/du = -(h_z, -h_r); d/dh = -(-u_z, u_r)
         gu = -stack2(s.h[:, 1], -s.h[:, 0])
         gh = -stack2(-u[:, 1], u[:, 0])
-        dt[rows, rows] = np.where(below[:, None], np.einsum("ki,kij->kj", gu, du), 0.0)
+        dt[rows, rows] = np.where(below[:, None], _vec_mat(gu, du), 0.0)
         dh[rows, rows] = np.where(below[:, None], gh, 0.0)
     return RuleMargins(g, dp, dt, dh)
 

@@ -21,7 +21,7 @@ def joint_length(ev) -> tuple[float, np.ndarray]:
 
     d = np.diff(ev.q, axis=0)  # [m-1, 3]
     dx = ev.q_x[1:] - ev.q_x[:-1]  # [m-1, 3, nx]
-    return float(np.sum(d * d)), 2.0 * np.einsum("mc,mcx->x", d, dx)
+    return float(np.sum(d * d)), 2.0 * (d.ravel() @ dx.reshape(-1, dx.shape[-1]))
 
 
 def total_time(ev) -> tuple[float, np.ndarray]:

@@ -243,7 +243,7 @@ class Clearance(Constraint):
             return Margins(gap.ravel())
         # d gap / dq (boom, stick, bucket), then through the spline weights
         dgap_dq = f * (p_q[..., 1, :] - slope[..., None] * p_q[..., 0, :])  # [P, m, 3]
-        dgap_dx = np.einsum("pmc,mcx->pmx", dgap_dq, s.q_x)
+        dgap_dx = np.matmul(dgap_dq[:, :, None, :], s.q_x[None])[:, :, 0]  # [P, m, nx]
         return Margins(gap.ravel(), dgap_dx.reshape(-1, dgap_dx.shape[-1]))
 
     def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:

@@ -97,7 +97,7 @@ def linear_jac(w: np.ndarray, dw: np.ndarray, q: np.ndarray, layout: Layout) -> 
     out = np.zeros((k, NJ, layout.nx))
     for c in range(NJ):
         out[:, c, c : layout.n_q : NJ] = w
-    out[:, :, layout.dt_slice] = np.einsum("lkj,jc->kcl", dw, q)
+    out[:, :, layout.dt_slice] = np.matmul(dw, q).transpose(1, 2, 0)  # [k, 3, n]
     return out
 
 
@@ -129,7 +129,7 @@ class Evaluation:
     @cached_property
     def tip(self) -> tuple[np.ndarray, np.ndarray]:
         p, j = self.s.arm.point_rz_jacobian(self.q4, self.s.arm.tip)
-        return p, np.einsum("mab,mbx->max", j[:, :, 1:], self.q_x)
+        return p, np.matmul(j[:, :, 1:], self.q_x)  # [m, 2, nx]
 
     @cached_property
     def heading(self) -> tuple[np.ndarray, np.ndarray]:
@@ -154,7 +154,7 @@ class Evaluation:
     @cached_property
     def dig_jacobians(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         p_x = self.tip[1]
-        t_x = np.einsum("ij,jcx->icx", path_translation_matrix(self.m), p_x)
+        t_x = path_translation_matrix(self.m) @ p_x.reshape(self.m, -1)
         nx = self.layout.nx
         return p_x.reshape(-1, nx), t_x.reshape(-1, nx), self.heading[1].reshape(-1, nx)
 
@@ -168,7 +168,7 @@ class Evaluation:
         d = self.s.plane.direction
         g_rz = stack2(sv.grad[:, 0] * d[0] + sv.grad[:, 1] * d[1], sv.grad[:, 2])
         k = fill_factor(sv.volume, self.s.bucket_volume)
-        return k, np.einsum("mc,mcx->x", g_rz, p_x) / self.s.bucket_volume
+        return k, (g_rz.ravel() @ p_x.reshape(-1, p_x.shape[-1])) / self.s.bucket_volume
 
     @cached_property
     def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:

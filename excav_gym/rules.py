@@ -54,6 +54,12 @@ class DigSamples:
         return n / np.sqrt(1.0 + s * s)[:, None]
 
     @cached_property
+    def t_unit(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Unit translations ``[m, 2]``, their norms ``[m]`` and d(unit)/dt ``[m, 2, 2]``
+        (computed once; rules 4 and 5 both read them)."""
+        return _unit(self.t)
+
+    @cached_property
     def depth(self) -> np.ndarray:
         """Tip depth below the surface ``[m]`` (m, > 0 below; computed once)."""
         return self.surface_z - self.p[:, 1]
@@ -168,10 +174,12 @@ def rule3_exit_translation(s: DigSamples, cfg: RuleConfig, jac: bool = False) ->
     return RuleMargins(np.array([g]), dp, dt, dh)
 
 
-def _turn_clockwise(v: np.ndarray, tol: float, normalise: bool, jac: bool):
-    """Margins ``cross(v_i, v_{i+1}) - tol`` for consecutive directions, with gradients."""
-    m = v.shape[0]
-    u, du = _unit(v)[::2] if normalise else (v, None)
+def _turn_clockwise(unit: tuple[np.ndarray, np.ndarray | None], tol: float, jac: bool):
+    """Margins ``cross(u_i, u_{i+1}) - tol`` for consecutive directions ``u [m, 2]``, with
+    gradients through ``unit = (u, du/dv)`` (``du/dv`` ``[m, 2, 2]``; ``None``: the
+    identity, ``u`` is the input itself)."""
+    u, du = unit
+    m = u.shape[0]
     a, b = u[:-1], u[1:]
     g = _cross(a, b) - tol
     if not jac:
@@ -182,7 +190,7 @@ def _turn_clockwise(v: np.ndarray, tol: float, normalise: bool, jac: bool):
     # d cross / d a = (b_z, -b_r), d cross / d b = (-a_z, a_r); chain through unit().
     ga = stack2(b[:, 1], -b[:, 0])
     gb = stack2(-a[:, 1], a[:, 0])
-    if normalise:
+    if du is not None:
         d[rows, rows] = _vec_mat(ga, du[:-1])
         d[rows, rows + 1] = _vec_mat(gb, du[1:])
     else:  # d unit / dv is the identity
@@ -195,7 +203,7 @@ def rule4_translation_turns_clockwise(
     s: DigSamples, cfg: RuleConfig, jac: bool = False
 ) -> RuleMargins:
     """Rule 4: the translation direction rotates clockwise (or stays) between samples."""
-    g, d = _turn_clockwise(s.t, cfg.turn_tol, True, jac)
+    g, d = _turn_clockwise(s.t_unit[::2], cfg.turn_tol, jac)
     return RuleMargins(g, np.zeros_like(d) if jac else None, d, np.zeros_like(d) if jac else None)
 
 
@@ -206,7 +214,7 @@ def rule5_no_push_behind_plate(s: DigSamples, cfg: RuleConfig, jac: bool = False
     (inactive) elsewhere.
     """
     m = s.m
-    u, _, du = _unit(s.t)
+    u, _, du = s.t_unit
     below = s.depth > cfg.below_surface_eps
     raw = -_cross(u, s.h) - cfg.push_tol
     g = np.where(below, raw, -1.0)
@@ -244,7 +252,7 @@ def rule8_heading_turns_clockwise(
     s: DigSamples, cfg: RuleConfig, jac: bool = False
 ) -> RuleMargins:
     """Rule 8: the heading rotates clockwise or stays between consecutive samples."""
-    g, d = _turn_clockwise(s.h, cfg.heading_turn_tol, False, jac)
+    g, d = _turn_clockwise((s.h, None), cfg.heading_turn_tol, jac)
     return RuleMargins(g, np.zeros_like(d) if jac else None, np.zeros_like(d) if jac else None, d)
 
 

@@ -26,6 +26,14 @@ ATOL = 1e-7  # float reordering in a refactor may move the last bits, never an e
 # within its tolerance. Measured: K_bf 7e-6 relative, joints 1e-3 rad, knot times 0.25 %
 # (a length plan's duration is nearly free). A real change of behaviour moves far more.
 PLAN_TOL = {"rtol": 5e-3, "atol": 2e-3}
+# The timing of a minimum-*length* plan is nearly free (the joint path length barely depends
+# on the intervals): where SLSQP stops along that valley moves with the last bits of its
+# inputs. Measured: summing a Jacobian by matmul instead of einsum (1.5e-14 relative) moved
+# the golden slope plan's interior knot times by up to 2.3 % and its duration by 0.3 %, with
+# K_bf, path length and the joint samples inside PLAN_TOL. So a length plan's timing is
+# checked at 5 %; everything else, and every time-objective plan, at PLAN_TOL.
+LENGTH_TIMING = ("knots_t", "duration")
+LENGTH_TIMING_TOL = {"rtol": 5e-2, "atol": 2e-3}
 TIGHT = {"rtol": 1e-6, "atol": ATOL}
 
 
@@ -50,7 +58,14 @@ def _close(a, b, path: str, tol: dict[str, float] = TIGHT) -> None:
 @pytest.mark.parametrize("i", range(len(DATA["plans"])))
 def test_plan_unchanged(i: int) -> None:
     entry = DATA["plans"][i]
-    _close(entry["result"], golden.plan_case(entry["case"]), f"plan{i}", PLAN_TOL)
+    _close_plan(entry["case"], entry["result"], golden.plan_case(entry["case"]), f"plan{i}")
+
+
+def _close_plan(case: dict, want: dict, got: dict, path: str) -> None:
+    loose = LENGTH_TIMING if case["objective"] == "length" else ()
+    assert set(want) == set(got), f"{path}: keys differ: {sorted(set(want) ^ set(got))}"
+    for k in want:
+        _close(want[k], got[k], f"{path}.{k}", LENGTH_TIMING_TOL if k in loose else PLAN_TOL)
 
 
 @pytest.mark.parametrize("i", range(len(DATA["episodes"])))
@@ -68,8 +83,12 @@ def test_golden_comparison_can_fail() -> None:
 
 
 def test_golden_plan_comparison_can_fail() -> None:
-    entry = DATA["plans"][0]["result"]
+    case, entry = DATA["plans"][0]["case"], DATA["plans"][0]["result"]
     bumped = json.loads(json.dumps(entry))
     bumped["kbf"] *= 1.01
     with pytest.raises(AssertionError):
-        _close(entry, bumped, "plan0", PLAN_TOL)
+        _close_plan(case, entry, bumped, "plan0")
+    slower = json.loads(json.dumps(entry))
+    slower["duration"] *= 1.1
+    with pytest.raises(AssertionError):
+        _close_plan(case, entry, slower, "plan0")

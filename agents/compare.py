@@ -148,6 +148,32 @@ def summary(per_seed: list[dict], planner_rows: list[dict]) -> list[dict]:
     return sorted(out, key=lambda r: (tord.get(r["terrain"], 99), order.get(r["agent"], 99)))
 
 
+def pool_results(paths: list[Path]) -> tuple[list[dict], list[dict]]:
+    """:func:`summary` over earlier runs' per-seed ``results.json`` (one training seed each,
+    the planner's rows included): ``(rows, planner_rows)``. The planner's rows must agree
+    across the files (the same tasks and planner episodes), else a one-line ``ValueError``."""
+    planner_rows, per_seed = None, []
+    for path in paths:
+        rows = json.loads(Path(path).read_text())["rows"]
+        plan = [r for r in rows if r["agent"] == "planner"]
+        if not plan:
+            raise ValueError(f"{path} has no planner rows; pool files of agents.compare runs")
+        if planner_rows is None:
+            planner_rows = plan
+        elif _planner_key(plan) != _planner_key(planner_rows):
+            raise ValueError(f"{path}: its planner rows differ from {paths[0]}'s: the runs "
+                             "were not on the same tasks and planner episodes")
+        per_seed.append([r for r in rows if r["agent"] != "planner"])
+    if planner_rows is None:
+        raise ValueError("--pool needs at least one results.json")
+    return summary([planner_rows, *per_seed], planner_rows), planner_rows
+
+
+def _planner_key(rows: list[dict]) -> list:
+    return sorted((r["terrain"], r["episodes"], round(r["mean_cost"], 12), r["success_rate"])
+                  for r in rows)
+
+
 COLS = (("terrain", "terrain"), ("agent", "agent"), ("seeds", "seeds"), ("episodes", "episodes"),
         ("success_rate", "success"), ("mean_cost", "cost/ep"), ("cost_vs_planner", "x planner"),
         ("cost_rule4", "rule4"), ("cost_rule5", "rule5"), ("cost_rule7", "rule7"),
@@ -173,7 +199,28 @@ def main(argv=None) -> int:
     p.add_argument("--planner-from", type=Path, default=None,
                    help="take the planner's episodes from this results.json (python -m "
                         "agents.evaluate on the same tasks) instead of rerunning it")
+    p.add_argument("--pool", default=None,
+                   help="train nothing: the seed summary of earlier runs' per-seed "
+                        "results.json files (comma-separated), written to --out")
     a = p.parse_args(argv)
+    if a.pool is not None:
+        paths = [Path(s) for s in a.pool.split(",") if s.strip()]
+        missing = [str(q) for q in paths if not q.is_file()]
+        try:
+            if missing:
+                raise ValueError(f"--pool file {missing[0]!r} does not exist")
+            rows, _ = pool_results(paths)
+        except ValueError as err:
+            print(f"error: {err}", file=sys.stderr)
+            return 2
+        meta = {"pooled": [str(q) for q in paths], "seeds": len(paths)}
+        a.out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(a.out / "comparison.json", {"meta": meta, "rows": rows})
+        table = markdown(rows, COLS)
+        write_text_atomic(a.out / "comparison.md", "# Issue-16 comparison (pooled)\n\n" + "\n".join(
+            f"- {k}: {v}" for k, v in meta.items()) + "\n\n" + table + "\n")
+        print(table)
+        return 0
     seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
     kinds = tuple(k for k in a.kinds.split(",") if k)
     names = tuple(v for v in a.variants.split(",") if v)

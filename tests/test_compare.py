@@ -120,3 +120,29 @@ def test_planner_alone_on_chosen_task_seeds(tmp_path) -> None:
     assert main(args) == 0  # the second call takes the logged episode
     assert json.loads((tmp_path / "results.json").read_text())["episodes"]["planner"] == eps
     assert main(["--planner", "--terrains", "flat"]) == 2  # no --out: a one-line error
+
+
+def test_pool_results_summarises_per_seed_files_and_refuses_other_planner_rows(tmp_path) -> None:
+    import json
+
+    from agents.compare import main, pool_results
+
+    def write(name, agent_cost, planner_cost=0.1):
+        rows = [_row("planner", "flat", planner_cost), _row("penalty RL", "flat", agent_cost)]
+        p = tmp_path / name
+        p.write_text(json.dumps({"meta": {}, "rows": rows, "episodes": {}}))
+        return p
+
+    a, b = write("a.json", 0.2), write("b.json", 0.4)
+    rows, plan = pool_results([a, b])
+    got = {r["agent"]: r for r in rows}
+    assert got["penalty RL"]["seeds"] == 2 and got["penalty RL"]["episodes"] == 4
+    assert got["penalty RL"]["mean_cost"] == pytest.approx(0.3)
+    assert got["penalty RL"]["cost_vs_planner"] == pytest.approx(3.0)
+    assert got["planner"]["seeds"] == 1 and plan[0]["mean_cost"] == 0.1
+    other = write("c.json", 0.2, planner_cost=0.5)
+    with pytest.raises(ValueError, match="planner rows differ"):
+        pool_results([a, other])
+    assert main(["--out", str(tmp_path / "o"), "--pool", f"{a},{b}"]) == 0
+    assert (tmp_path / "o" / "comparison.md").is_file()
+    assert main(["--out", str(tmp_path / "o"), "--pool", str(tmp_path / "nope.json")]) == 2

@@ -54,10 +54,6 @@ class Attempt:
     """The result is the warm start, not this objective's own solve (``one-stage-warm``)."""
 
 
-REFINE_RADIUS: float | None = None
-"""Initial trust radius of the re-solve on twice the samples (``None``: the default);
-that solve starts from a converged point."""
-
 PAPER_DT_INIT = 2.0
 """The paper's initial trajectories: every interval 2 s (s); the time objective's start
 (unless the request sets ``dt_init``; ``one-stage-warm`` keeps the automatic intervals)."""
@@ -125,8 +121,7 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
             x, ok, msg, chk = x2, ok2, msg2, chk2
     if not chk.ok and ok:
         # the optimizer's samples passed but the dense check did not: refine the sampling
-        x2, it2, ok2, msg = optimise(req, setting, layout, x, 2 * req.per_segment,
-                                     radius0=REFINE_RADIUS, **kw)
+        x2, it2, ok2, msg = optimise(req, setting, layout, x, 2 * req.per_segment, **kw)
         it += it2
         chk2 = _check_x(checker, req, layout, x2)
         if chk2.ok or chk2.max_violation < chk.max_violation:

@@ -48,14 +48,12 @@ def optimise(
     fixed_dt: bool = False,
     objective: str | None = None,
     trust: bool = True,
-    radius0: float | None = None,
 ) -> tuple[np.ndarray, int, bool, str]:
     """Run SLSQP from ``x0``; returns ``(x, iterations, converged, message)``.
 
     ``objective=None`` uses the request's objective; ``"none"`` is a pure feasibility
     problem (stage 1 of the two-stage baseline). ``fixed_dt`` freezes the intervals.
-    ``trust`` runs SLSQP inside a box trust region (robust; default); ``radius0``: its
-    initial radius (default ``TRUST_RADIUS[0]``), smaller when ``x0`` is already close.
+    ``trust`` runs SLSQP inside a box trust region (robust; default).
     """
     prob = Problem(layout, setting, per_segment)
     name = req.objective if objective is None else objective
@@ -90,7 +88,7 @@ def optimise(
             res = _slsqp(fun, x0, bounds, cons, req.max_iter)
             return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
         return _slsqp_log_dt(fun, cons, x0, bounds, layout, req.max_iter)
-    return _trust_region(fun, prob, cons, x0, bounds, layout, req.max_iter, radius0)
+    return _trust_region(fun, prob, cons, x0, bounds, layout, req.max_iter)
 
 
 def _slsqp_log_dt(fun, cons, x0, bounds, layout: Layout, maxiter: int):
@@ -141,7 +139,7 @@ def _violation(prob: Problem, cons, x: np.ndarray) -> float:
     return v
 
 
-def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter, radius0=None):
+def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
     """SLSQP inside a box trust region (waypoints +-radius rad, intervals x/÷ (1+radius)).
 
     SLSQP's first quasi-Newton steps can jump far outside the region where the
@@ -152,8 +150,7 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter, radius0=None):
     x = np.asarray(x0, dtype=float)
     fx, vx = fun(x)[0], _violation(prob, cons, x)
     r0, r_max, r_min = TRUST_RADIUS
-    radius = r0 if radius0 is None else radius0
-    iters, converged, msg = 0, False, "trust region shrank"
+    radius, iters, converged, msg = r0, 0, False, "trust region shrank"
     while iters < max_iter and radius > r_min:
         box = bounds.copy()
         box[: layout.n_q, 0] = np.maximum(bounds[: layout.n_q, 0], x[: layout.n_q] - radius)

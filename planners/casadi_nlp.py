@@ -394,8 +394,8 @@ class CasadiNLP:
         vm, am = key.limit_margin * vmax, key.limit_margin * amax
         add(ca.vec(vel) / vm, -1.0, 1.0)
         add(ca.vec(acc) / am, -1.0, 1.0)
-        for pt, pp in zip(arm.points, pts, strict=True):
-            zz = height(pp[:, 0], 0.0)
+        for pt, pp in zip(arm.points, pts, strict=True):  # each point on its own link's plane
+            zz = height(pp[:, 0], arm.point_offset(pt) - offset)
             add(10.0 * (pp[:, 1] - zz - pt.radius), 0.0, np.inf)
         if key.fixed_time:
             add(ca.sum1(dt) - finish, 0.0, 0.0)
@@ -417,6 +417,7 @@ class CasadiNLP:
         self.solver = ca.nlpsol("one_stage", "ipopt", {"x": x, "p": par, "f": f,
                                                            "g": ca.vertcat(*g)}, opts)
         self.kbf_fn = ca.Function("kbf", [x, par], [kbf])
+        self.g_fn = ca.Function("g", [x, par], [ca.vertcat(*g)])
 
     def parameters(self, setting: Setting, finish_time: float | None) -> np.ndarray:
         """The parameter vector of one request."""
@@ -424,6 +425,14 @@ class CasadiNLP:
         head = [s.plane.swing, s.plane.offset, s.r_start, s.kbf[0], s.kbf[1], s.vmax, s.amax,
                 float(finish_time or 0.0)]
         return np.concatenate([head, np.asarray(s.terrain.heights, float).ravel(order="F")])
+
+    def constraint_groups(self, setting: Setting, x: np.ndarray,
+                          finish_time: float | None = None) -> list[np.ndarray]:
+        """The constraint values at ``x``, one array per group in build order: the rules
+        (sorted by name), K_bf, entry, velocity, acceleration, one clearance group per arm
+        point (optimizer units), then the finish time if fixed."""
+        g = np.asarray(self.g_fn(x, self.parameters(setting, finish_time)), float).ravel()
+        return np.split(g, np.cumsum(self._group_sizes)[:-1])
 
     def kbf_bounds(self, setting: Setting) -> tuple[float, float]:
         """The band with the planner's inner margin (as the SLSQP backend)."""

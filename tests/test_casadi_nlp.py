@@ -98,3 +98,26 @@ def test_ipopt_time_plans_keep_the_contract_and_one_succeeds() -> None:
 def test_unknown_solver_is_one_line_error() -> None:
     with pytest.raises(ValueError, match="solver='cplex' is unknown; allowed: slsqp, ipopt"):
         PlanRequest.from_spec("flat:0", start_x=0.65, kbf=(1.5, 2.0), solver="cplex")
+
+
+def test_clearance_mirror_reads_the_terrain_under_each_points_own_plane() -> None:
+    """The CasADi clearance rows equal the numpy samples' (each arm point over the terrain of
+    its own link's plane), on a terrain that varies sideways."""
+    from planners.casadi_nlp import nlp_for, sample_fractions
+    from planners.initial import initial_guess
+    from planners.problem import Layout, make_setting
+    from planners.problem.samples import DenseSamples
+    from planners.spline import spline_weights_at_fractions
+
+    req = PlanRequest.from_spec("random:5", start_x=0.7, kbf=(1.5, 2.0), objective="length")
+    setting, layout = make_setting(req), Layout(req.n_segments)
+    x = initial_guess(setting, layout, np.random.default_rng(1), None)
+    nlp = nlp_for(setting, layout.n, req.per_segment, "length", False)
+    groups = nlp.constraint_groups(setting, x)
+    n_pts = len(setting.arm.points)
+    clear = np.stack(groups[12:12 + n_pts])  # after 8 rules, K_bf, entry, velocity, acceleration
+    q, dt = layout.split(x)
+    w = spline_weights_at_fractions(dt, *sample_fractions(layout.n, req.per_segment), False)
+    p, z, _, _ = DenseSamples(setting, w.pos @ q, w.vel @ q, w.acc @ q).arm_points
+    radius = np.array([pt.radius for pt in setting.arm.points])[:, None]
+    np.testing.assert_allclose(clear, 10.0 * (p[..., 1] - z - radius), atol=1e-9)

@@ -499,3 +499,22 @@ def test_plot_plan_without_trajectory(tmp_path):
                      knots_t=np.zeros(0), knots_q=np.zeros((0, 6)))
     out = plot_plan(res, req, tmp_path / "none.png")
     assert out.stat().st_size > 0
+
+
+def test_arm_points_clear_the_terrain_under_their_own_plane():
+    """Each clearance point moves in the plane of its own link's lateral offset: the planner
+    reads the terrain at the point's world (x, y) (Pinocchio), in both sample views."""
+    from excav_gym.kinematics import CLEARANCE_FRAMES, Kinematics
+    from planners.problem.samples import DenseSamples
+
+    req, setting, layout, x = _setup("random:5", 0.7, 2)
+    ev = Problem(layout, setting, 5).evaluate(x)
+    p, z, _, _ = ev.arm_points
+    frames = tuple(CLEARANCE_FRAMES[pt.name][0] for pt in setting.arm.points)
+    world = Kinematics(req.robot).frame_positions(ev.q4, frames)  # [m, P, 3]
+    want = setting.terrain.height(world[..., 0], world[..., 1]).T  # [P, m]
+    np.testing.assert_allclose(z, want, atol=1e-9)
+    np.testing.assert_allclose(p[..., 1], world[..., 2].T, atol=1e-9)
+    dense = DenseSamples(setting, ev.q, *(ev.joints(k)[0] for k in (1, 2))).arm_points
+    np.testing.assert_allclose(dense[1], want, atol=1e-9)
+    assert np.ptp(want - setting.terrain.profile(setting.plane, p[..., 0])[0]) > 1e-4

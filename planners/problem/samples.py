@@ -48,6 +48,16 @@ def optimizer_fractions(n: int, per_segment: int) -> tuple[np.ndarray, np.ndarra
     return seg, tau
 
 
+def point_shifts(setting: Setting) -> np.ndarray:
+    """Lateral offset (m, along the plane's normal) of each arm point's own plane from the
+    digging plane ``[P]``: a link moves in the plane of its own lateral offset
+    (:meth:`~excav_gym.planar_arm.PlanarArm.point_offset`), and the terrain a point must
+    clear is the terrain under it there, not under the tip's plane (it differs beside a
+    trench or on a side tilt)."""
+    arm = setting.arm
+    return np.array([arm.point_offset(pt) - setting.plane.offset for pt in arm.points])
+
+
 def dense_times(duration: float) -> np.ndarray:
     """The dense check's :data:`DENSE_SAMPLES` uniform times over ``[0, duration]`` (s)."""
     return np.linspace(0.0, duration, DENSE_SAMPLES)
@@ -173,7 +183,7 @@ class Evaluation:
     @cached_property
     def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         p, jac = self.s.arm.points_rz_jacobian(self.q4, self.s.arm.points)  # [P,m,2], [P,m,2,4]
-        z, slope = self.s.terrain.profile(self.s.plane, p[..., 0])
+        z, slope = self.s.terrain.profile(self.s.plane, p[..., 0], point_shifts(self.s)[:, None])
         return p, z, slope, jac[..., 1:]
 
     def joints(self, order: int) -> tuple[np.ndarray, np.ndarray]:
@@ -233,9 +243,9 @@ class DenseSamples:
     @cached_property
     def arm_points(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, None]:
         arm, p, z, slope = self.s.arm, [], [], []
-        for pt in arm.points:
+        for pt, shift in zip(arm.points, point_shifts(self.s), strict=True):
             pp = arm.point_rz(self.q4, pt)
-            zz, ss = self.s.terrain.profile(self.s.plane, pp[:, 0])
+            zz, ss = self.s.terrain.profile(self.s.plane, pp[:, 0], shift)
             p.append(pp)
             z.append(zz)
             slope.append(ss)

@@ -180,9 +180,21 @@ COLS = (("terrain", "terrain"), ("agent", "agent"), ("seeds", "seeds"), ("episod
         ("cost_rule8", "rule8"), ("latency_ms", "ms/action"), ("latency_max_ms", "max ms"))
 
 
-def main(argv=None) -> int:
-    from agents.evaluate import evaluate_agents, file_digest, markdown, write_results
+def write_comparison(out: Path, title: str, meta: dict, rows: list[dict]) -> str:
+    """``out/comparison.json`` and ``comparison.md`` (atomic); returns the Markdown table."""
+    from agents.evaluate import markdown
     from excav_gym.fileio import write_json_atomic, write_text_atomic
+
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "comparison.json", {"meta": meta, "rows": rows})
+    table = markdown(rows, COLS)
+    write_text_atomic(out / "comparison.md", f"# {title}\n\n" + "\n".join(
+        f"- {k}: {v}" for k, v in meta.items()) + "\n\n" + table + "\n")
+    return table
+
+
+def main(argv=None) -> int:
+    from agents.evaluate import evaluate_agents, file_digest, write_results
 
     p = argparse.ArgumentParser(prog="python -m agents.compare", description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, required=True)
@@ -214,12 +226,7 @@ def main(argv=None) -> int:
             print(f"error: {err}", file=sys.stderr)
             return 2
         meta = {"pooled": [str(q) for q in paths], "seeds": len(paths)}
-        a.out.mkdir(parents=True, exist_ok=True)
-        write_json_atomic(a.out / "comparison.json", {"meta": meta, "rows": rows})
-        table = markdown(rows, COLS)
-        write_text_atomic(a.out / "comparison.md", "# Issue-16 comparison (pooled)\n\n" + "\n".join(
-            f"- {k}: {v}" for k, v in meta.items()) + "\n\n" + table + "\n")
-        print(table)
+        print(write_comparison(a.out, "Issue-16 comparison (pooled)", meta, rows))
         return 0
     seeds = [int(s) for s in a.seeds.split(",") if s.strip()]
     kinds = tuple(k for k in a.kinds.split(",") if k)
@@ -278,11 +285,7 @@ def main(argv=None) -> int:
             "dagger_rounds": a.dagger_rounds, "wall_s": round(time.perf_counter() - t0, 1),
             "planner_from": str(a.planner_from) if a.planner_from else None,
             "variants": list(names)}
-    write_json_atomic(a.out / "comparison.json", {"meta": meta, "rows": rows})
-    table = markdown(rows, COLS)
-    write_text_atomic(a.out / "comparison.md", "# Issue-16 comparison\n\n" + "\n".join(
-        f"- {k}: {v}" for k, v in meta.items()) + "\n\n" + table + "\n")
-    print(table)
+    print(write_comparison(a.out, "Issue-16 comparison", meta, rows))
     return 0
 
 

@@ -161,7 +161,11 @@ def test_joint_rate_rows_are_one_ks_minimum_per_sample_group(groups):
     minimum of the group's margins; a one-sample group is that margin itself."""
     import dataclasses
 
-    from planners.problem.constraints import JointRate, ks_min
+    from planners.problem.constraints import KS_RHO, JointRate
+
+    def ks_min(c, jac):  # the KS formula, written out here as the oracle
+        e = np.exp(-KS_RHO * (c - c.min()))
+        return np.array([c.min() - np.log(e.sum()) / KS_RHO]), ((e / e.sum()) @ jac)[None]
 
     _, setting, layout, x = _setup("flat:0", 0.6, 1)
     setting = dataclasses.replace(setting, aggregate_limits=groups)

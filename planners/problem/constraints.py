@@ -42,14 +42,11 @@ KS_RHO = 60.0
 def ks_min(c: np.ndarray, jac: np.ndarray, rho: float = KS_RHO) -> tuple[np.ndarray, np.ndarray]:
     """Smooth lower bound of ``min(c)`` (KS function) and its gradient: ``[1]``, ``[1, nx]``.
 
-    ``ks <= min(c)``, so ``ks >= 0`` implies every ``c_i >= 0``.
+    ``ks = min(c) - log(sum(exp(-rho (c - min(c))))) / rho <= min(c)``, so ``ks >= 0``
+    implies every ``c_i >= 0``; one group of :func:`ks_min_blocks`.
     """
-    cmin = float(np.min(c))
-    e = np.exp(-rho * (c - cmin))
-    s = float(e.sum())
-    val = cmin - np.log(s) / rho
-    w = e / s
-    return np.array([val]), (w @ jac)[None, :]
+    c = np.asarray(c, dtype=float)
+    return ks_min_blocks(c[None], np.asarray(jac, dtype=float)[None], np.array([0]), rho)
 
 
 def ks_min_blocks(

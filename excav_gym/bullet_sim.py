@@ -390,6 +390,27 @@ class BulletSim:
         ]
         return tuple(sorted(names))
 
+    def link_distances(
+        self, names: tuple[str, ...], max_distance: float = 1.0
+    ) -> dict[str, tuple[float, np.ndarray | None, np.ndarray | None]]:
+        """For each named link: its smallest distance (m) to the heightfield, the closest
+        point on the link and the contact normal on the terrain (world frame), by PyBullet
+        closest points; ``(max_distance, None, None)`` where nothing is nearer than that."""
+        c, rid, tid = self.client, self.robot_id, self.terrain_id
+        index = {v: k for k, v in self._link_names.items()}
+        unknown = [n for n in names if n not in index]
+        if unknown:
+            raise ValueError(f"unknown link {unknown[0]!r}; links: {sorted(index)}")
+        out = {}
+        for n in names:
+            pts = c.getClosestPoints(rid, tid, max_distance, linkIndexA=index[n])
+            if not pts:
+                out[n] = (max_distance, None, None)
+                continue
+            best = min(pts, key=lambda pt: pt[8])
+            out[n] = (float(best[8]), np.array(best[5]), np.array(best[7]))
+        return out
+
     # ----------------------------------------------------------------- terrain
     def set_terrain(self, heights: Any) -> None:
         """Write ``heights [nx, ny]`` (m, world z) into the heightfield, clipped to the

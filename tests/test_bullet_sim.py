@@ -172,3 +172,22 @@ def test_raw_step_run_steps_the_robot_as_commanded():
     assert np.median(np.abs(rate - run.commands)) < 1e-3
     assert np.abs(rate[RECENTRE_EVERY] - run.commands[RECENTRE_EVERY]).max() < 0.05
     np.testing.assert_allclose(run.q[:, 4:], np.broadcast_to(run.q_home[4:], (steps, 2)), atol=1e-5)
+
+
+def test_link_distances_to_a_flat_terrain(sim):
+    """Each named link's distance to the heightfield, its nearest point and the normal: on
+    a flat terrain the nearest point is the link's lowest, straight above the surface."""
+    q = ARM.ik(0.7, 0.05, math.radians(-135))
+    sim.reset_joints(q)
+    sim.set_terrain(np.full(sim.grid.shape, -0.1))
+    out = sim.link_distances(("wrist_1_link", "wrist_2_link"), 0.5)
+    for d, on_link, normal in out.values():
+        assert 0.0 < d < 0.5
+        assert on_link[2] == pytest.approx(-0.1 + d, abs=1e-6)
+        assert abs(normal[2]) == pytest.approx(1.0)
+    sim.set_terrain(np.full(sim.grid.shape, -0.3))
+    d2 = sim.link_distances(("wrist_1_link",), 0.5)["wrist_1_link"][0]
+    assert d2 == pytest.approx(out["wrist_1_link"][0] + 0.2, abs=1e-6)
+    assert sim.link_distances(("wrist_1_link",), 0.01)["wrist_1_link"] == (0.01, None, None)
+    with pytest.raises(ValueError, match="unknown link"):
+        sim.link_distances(("no_such_link",))

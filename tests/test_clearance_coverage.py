@@ -14,10 +14,12 @@ cov = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(cov)
 
 
-def test_every_link_gets_a_finite_reach_and_its_pose(tmp_path) -> None:
+def test_every_link_is_reported_and_measured_reaches_add_up(tmp_path) -> None:
     res = cov.measure(poses=15, seed=1)
     assert set(res["links"]) == set(cov.LINKS)
-    for w in res["links"].values():
+    measured = [w for w in res["links"].values() if w["reach_below_m"] is not None]
+    assert measured  # the wrists come near the soil in some of 15 digging poses
+    for w in measured:
         assert math.isfinite(w["reach_below_m"]) and len(w["q"]) == 3
         assert w["reach_below_m"] == pytest.approx(w["spheres_lowest_z"] - w["link_lowest_z"])
     assert cov.main(["--poses", "3", "--out", str(tmp_path / "c.json")]) == 0

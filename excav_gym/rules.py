@@ -229,6 +229,49 @@ def rule5_no_push_behind_plate(s: DigSamples, cfg: RuleConfig, jac: bool = False
     return RuleMargins(g, dp, dt, dh)
 
 
+def rule4_weighted(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 4 times ``|t_i| |t_{i+1}|`` (m^2): ``cross(t_i, t_{i+1}) - tol |t_i| |t_{i+1}|``.
+
+    The same sign as :func:`rule4_translation_turns_clockwise` wherever both translations
+    are nonzero, so the same feasible set; but its derivatives stay bounded where the tip is
+    almost still, where the unit direction (and so rule 4's own margin) swings with any
+    change. What an optimizer should linearise; see :data:`WEIGHTED_RULES`.
+    """
+    t = s.t
+    _, n, du = s.t_unit
+    a, b = t[:-1], t[1:]
+    na, nb = n[:-1], n[1:]
+    g = _cross(a, b) - cfg.turn_tol * na * nb
+    if not jac:
+        return RuleMargins(g)
+    k, m = len(g), s.m
+    dt = np.zeros((k, m, 2))
+    rows = np.arange(k)
+    ua = np.where(na[:, None] > _EPS, a / np.maximum(na, _EPS)[:, None], 0.0)
+    ub = np.where(nb[:, None] > _EPS, b / np.maximum(nb, _EPS)[:, None], 0.0)
+    dt[rows, rows] = stack2(b[:, 1], -b[:, 0]) - cfg.turn_tol * nb[:, None] * ua
+    dt[rows, rows + 1] = stack2(-a[:, 1], a[:, 0]) - cfg.turn_tol * na[:, None] * ub
+    return RuleMargins(g, np.zeros_like(dt), dt, np.zeros_like(dt))
+
+
+def rule5_weighted(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
+    """Rule 5 times ``|t|`` (m) below the surface: ``-cross(t, h) - push_tol |t|``; ``-|t|``
+    elsewhere. The same sign as :func:`rule5_no_push_behind_plate` wherever ``t != 0``,
+    with bounded derivatives where the tip is almost still (see :func:`rule4_weighted`)."""
+    m = s.m
+    t = s.t
+    u, n, _ = s.t_unit
+    below = s.depth > cfg.below_surface_eps
+    g = np.where(below, -_cross(t, s.h) - cfg.push_tol * n, -n)
+    dp, dt, dh = _zeros(m, m, jac)
+    if jac:
+        rows = np.arange(m)
+        gt = -stack2(s.h[:, 1], -s.h[:, 0]) - cfg.push_tol * u
+        dt[rows, rows] = np.where(below[:, None], gt, -u)
+        dh[rows, rows] = np.where(below[:, None], -stack2(-t[:, 1], t[:, 0]), 0.0)
+    return RuleMargins(g, dp, dt, dh)
+
+
 def rule6_entry_heading(s: DigSamples, cfg: RuleConfig, jac: bool = False) -> RuleMargins:
     """Rule 6: the first heading points into the terrain, inside a cone about ``-n``."""
     axis = -s.normal[0]
@@ -268,6 +311,16 @@ RULES: dict[str, RuleFn] = {
 }
 """Rule name -> margin function; the single source of the eight rules."""
 
+WEIGHTED_RULES: dict[str, tuple[RuleFn, int]] = {
+    "rule4": (rule4_weighted, 2),
+    "rule5": (rule5_weighted, 1),
+}
+"""Rule name -> ``(fn, power)``: the rule's margins weighted by translation norms (units
+m^power): the same sign (the same feasible set) as :data:`RULES` wherever the
+translations are nonzero, with derivatives that stay bounded where the tip is almost
+still. The planner's optimizer linearises these; every check (env, dense check) uses
+:data:`RULES`."""
+
 RULE_INPUTS: dict[str, tuple[str, ...]] = {
     "rule1": ("p",),
     "rule2": ("t",),
@@ -281,6 +334,21 @@ RULE_INPUTS: dict[str, tuple[str, ...]] = {
 """Rule name -> the sampled quantities (tip ``p``, translation ``t``, heading ``h``) its
 margins vary with; its Jacobians with respect to the others are zero (a chain rule through
 them may be skipped)."""
+
+RULE_LOCALITY: dict[str, str] = {
+    "rule1": "ends",
+    "rule2": "ends",
+    "rule3": "ends",
+    "rule4": "pair",
+    "rule5": "sample",
+    "rule6": "ends",
+    "rule7": "ends",
+    "rule8": "pair",
+}
+"""Rule name -> which samples its margins belong to: ``"sample"`` (margin ``i`` is sample
+``i``'s, ``m`` margins), ``"pair"`` (margin ``i`` joins samples ``i`` and ``i + 1``,
+``m - 1`` margins) or ``"ends"`` (a fixed number of margins on the first / last sample).
+Lets a check say *where* along the path a rule fails."""
 
 ENTRY_RULES: tuple[str, ...] = ("rule1", "rule2", "rule6")
 """Rules on the dig's first sample (the entry): on the surface, translation and heading in."""

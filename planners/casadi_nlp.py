@@ -87,7 +87,7 @@ import numpy as np
 
 from excav_gym.config import RuleConfig
 from excav_gym.planar_arm import PlanarArm
-from planners.problem import END_TAU, NJ, Layout, Setting
+from planners.problem import NJ, Layout, Setting, optimizer_fractions
 from planners.spline import _FALL, _J, _template, fractions_uniform
 
 HESSIANS = ("limited-memory", "exact")
@@ -98,13 +98,12 @@ _EPS = 1e-12
 
 # --------------------------------------------------------------------------- pieces
 def sample_fractions(n: int, per_segment: int, end_samples: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The optimizer's sample fractions: uniform per segment plus two samples next to
-    both ends (as :class:`planners.problem.Problem`)."""
-    seg, tau = fractions_uniform(n, per_segment)
-    if not end_samples:
+    """The optimizer's sample fractions: uniform per segment, and with ``end_samples``
+    the extra ones next to both ends (as :class:`planners.problem.Problem`)."""
+    if end_samples:
+        seg, tau = optimizer_fractions(n, per_segment)
         return seg.astype(int), tau
-    seg = np.concatenate([seg[:1], [0], seg[1:-1], [n - 1], seg[-1:]])
-    tau = np.concatenate([tau[:1], [END_TAU], tau[1:-1], [1.0 - END_TAU], tau[-1:]])
+    seg, tau = fractions_uniform(n, per_segment)
     return seg.astype(int), tau
 
 

@@ -47,6 +47,8 @@ class Objective:
     ``one-stage`` never uses it): solve this (fast) objective first and start from its
     result; ``rescale_time``: then scale all intervals uniformly until the fastest sample
     meets its limit (the path, and so every path constraint, is unchanged by that).
+    ``end_taus``: fractions of the first and last segment with an extra optimizer sample
+    next to both ends (:func:`planners.problem.samples.optimizer_fractions`).
     """
 
     fn: Callable
@@ -55,6 +57,7 @@ class Objective:
     aggregate_limits: str = "all"
     warm_start: str | None = None
     rescale_time: bool = False
+    end_taus: tuple[float, ...] = (0.02,)
 
     def __call__(self, ev) -> tuple[float, np.ndarray]:
         return self.fn(ev)
@@ -64,7 +67,13 @@ OBJECTIVES: dict[str, Objective] = {
     "length": Objective(joint_length, scale=1.0),
     "time": Objective(
         total_time, scale=0.05, trust_region=True, aggregate_limits="none",
-        warm_start="length", rescale_time=True,
+        warm_start="length", rescale_time=True, end_taus=(0.02, 0.05, 0.1),
     ),
 }
-"""Objective name -> :class:`Objective`; the command line's ``--objective`` choices."""
+"""Objective name -> :class:`Objective`; the command line's ``--objective`` choices.
+
+The time objective has two more end samples: a time-optimal motion brakes hard into rest,
+and its direction turned counter-clockwise between the samples there (rule 4 failed on the
+dense check, 2026-12-21: 23/24 with them against 15/24 on the 12 conditions). The length
+objective keeps one: with three, its minimum-length paths ended so that TOPP-RA reported
+them uncontrollable (two-stage-length 2/12 against 12/12)."""

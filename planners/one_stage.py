@@ -4,7 +4,8 @@
 stochastic initial trajectories with IK, runs SLSQP (:func:`planners.problem.solve.optimise`,
 exact Jacobians of :class:`~planners.problem.Problem`) on each -- feasibility first, then
 the objective from there -- re-checks every result on the dense uniform resampling
-(:func:`~planners.problem.dense_check`) and returns the best feasible plan.
+(:func:`~planners.problem.dense_check`), re-solves with samples added where that check
+failed (:func:`refine`), and returns the best feasible plan.
 ``plan_warm`` (method ``one-stage-warm``) puts the objective's warm start (minimum length,
 then a uniform time rescaling) in front of the time objective; a start that returns that
 warm start is reported as a fallback (``extra.fallback``), not as the objective's optimum.
@@ -30,6 +31,7 @@ from planners.problem import (
     no_trajectory,
     result_from,
 )
+from planners.problem.refine import violating_fractions
 from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import PlanResult
@@ -84,7 +86,8 @@ def attempt_ipopt(req: PlanRequest, setting: Setting, x0: np.ndarray) -> Attempt
 
 def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = False,
             **kw) -> Attempt:
-    """One SLSQP optimisation from ``x0`` followed by the dense check (refining once if needed).
+    """One SLSQP optimisation from ``x0`` followed by the dense check (and :func:`refine`
+    where the optimizer's samples passed but the dense check did not).
 
     ``warm``: first solve the objective's ``warm_start`` objective (length, for time) and,
     for a free duration, rescale time (method ``one-stage-warm``); when the objective's own
@@ -121,11 +124,8 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
             x, ok, msg, chk = x2, ok2, msg2, chk2
     if not chk.ok and ok:
         # the optimizer's samples passed but the dense check did not: refine the sampling
-        x2, it2, ok2, msg = optimise(req, setting, layout, x, 2 * req.per_segment, **kw)
+        x, it2, ok, chk, msg = refine(req, setting, layout, x, chk, msg, **kw)
         it += it2
-        chk2 = _check_x(checker, req, layout, x2)
-        if chk2.ok or chk2.max_violation < chk.max_violation:
-            x, ok, chk = x2, ok2, chk2
     fallback = False
     if not chk.ok and warm_start is not None:
         # fall back on the warm start (already feasible, time-rescaled): a valid plan, but
@@ -136,6 +136,47 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
             msg = f"{msg}; returned the {warm_start}-objective warm start"
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
     return Attempt(x, f, it, ok, chk, msg, fallback)
+
+
+REFINE_ROUNDS = 4
+"""Exchange rounds after a solve whose dense check failed (each adds the failing samples)."""
+
+
+def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, chk: DenseCheck,
+           msg: str, **kw) -> tuple[np.ndarray, int, bool, DenseCheck, str]:
+    """Re-solve with the dense check's failing samples added to the optimizer's
+    (:func:`~planners.problem.refine.violating_fractions`), each round from the last
+    round's result, up to :data:`REFINE_ROUNDS` times; where no failure has a place on the
+    path (an end rule, K_bf), once with twice the samples per segment. Returns the best
+    result (passing, else least violating) as ``(x, iterations, optimizer_ok, check,
+    message)``.
+    """
+    checker = check_setting(setting, req)
+    seg, tau = np.zeros(0, dtype=int), np.zeros(0)
+    it, ok, best = 0, True, (x, True, chk, msg)
+    for _ in range(REFINE_ROUNDS):
+        q, dt = layout.split(x)
+        _, sampler = spline_sampler(setting.swing, req.robot, q, dt)
+        s_new, t_new = violating_fractions(checker, sampler, dt)
+        doubled = s_new.size == 0
+        if doubled and seg.size:
+            break  # the located failures are gone; what is left has no place on the path
+        if doubled:
+            x, it2, ok, msg = optimise(req, setting, layout, x, 2 * req.per_segment, **kw)
+            msg += "; refined: twice the samples"
+        else:
+            seg, tau = np.concatenate([seg, s_new]), np.concatenate([tau, t_new])
+            x, it2, ok, msg = optimise(req, setting, layout, x, req.per_segment,
+                                       extra=(seg, tau), **kw)
+            msg += f"; refined: {seg.size} samples added where the dense check failed"
+        it += it2
+        chk = _check_x(checker, req, layout, x)
+        if chk.ok or chk.max_violation < best[2].max_violation:
+            best = (x, ok, chk, msg)
+        if chk.ok or not ok or doubled:
+            break
+    x, ok, chk, msg = best
+    return x, it, ok, chk, msg
 
 
 def _violation_of(setting: Setting, layout: Layout, req: PlanRequest, x: np.ndarray) -> float:

@@ -293,6 +293,19 @@ class FractionSampler:
         return _weights(dt, self.seg, self.tau, derivatives, self._powers)
 
 
+def _fractions(dt: np.ndarray, knots: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, dt.size - 1)
+    return seg, np.clip((t - knots[seg]) / dt[seg], 0.0, 1.0)
+
+
+def fractions_at_times(dt: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Segments ``seg`` and fractions ``tau`` of times ``t`` (s, clipped to ``[0, T]``) for
+    intervals ``dt [n]`` (s); a time on knot ``t_i`` is on segment ``i`` (``T`` on ``n-1``)."""
+    dt = _check_dt(dt)
+    knots = np.concatenate([[0.0], np.cumsum(dt)])
+    return _fractions(dt, knots, np.clip(np.asarray(t, dtype=float), 0.0, knots[-1]))
+
+
 def spline_weights_at_times(dt: np.ndarray, t: np.ndarray,
                             derivatives: bool = False) -> SplineWeights:
     """Weights at absolute times ``t`` (s), clipped to ``[0, T]``.
@@ -309,11 +322,9 @@ def spline_weights_at_times(dt: np.ndarray, t: np.ndarray,
     if bad.any():
         i = int(np.argmax(bad))
         raise ValueError(f"t[{i}] = {float(t_req[i])} is invalid; sample times must be finite (s)")
-    n = dt.size
     knots = np.concatenate([[0.0], np.cumsum(dt)])
     tc = np.clip(t_req, 0.0, knots[-1])
-    seg = np.clip(np.searchsorted(knots, tc, side="right") - 1, 0, n - 1)
-    tau = np.clip((tc - knots[seg]) / dt[seg], 0.0, 1.0)
+    seg, tau = _fractions(dt, knots, tc)
     w = _weights(dt, seg, tau, derivatives)
     if not derivatives:
         return w

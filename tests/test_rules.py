@@ -21,7 +21,9 @@ from excav_gym.rules import (
     ENTRY_RULES,
     EXIT_RULES,
     RULE_INPUTS,
+    RULE_LOCALITY,
     RULES,
+    WEIGHTED_RULES,
     DigSamples,
     evaluate_rules,
     path_samples,
@@ -447,3 +449,79 @@ def test_rule_inputs_name_every_quantity_a_rule_varies_with() -> None:
             assert changed == (field in inputs), (name, field)
             if field not in inputs:
                 assert not np.any(getattr(res[name], "d" + field)), (name, field)
+
+
+@pytest.mark.parametrize("m", [7, 12])
+def test_rule_locality_is_a_fact_about_the_margins(m: int) -> None:
+    """:data:`RULE_LOCALITY`: a per-sample rule has ``m`` margins and moving sample ``j``
+    changes only margins near ``j``; a pair rule has ``m - 1``; an end rule's margins do
+    not change when an interior sample moves."""
+    rng = np.random.default_rng(5)
+    sc = scoop(m=m)
+    h = _dirs(sc.ha)
+
+    def build(p, t, h):
+        return path_samples(p, h, np.full(len(p), 0.002), np.zeros(len(p)), t=t)
+
+    assert set(RULE_LOCALITY) == set(RULES)
+    base = {"p": sc.p, "t": sc.t, "h": h}
+    j = m // 2
+    for name, loc in RULE_LOCALITY.items():
+        g0 = RULES[name](build(**base), CFG, False).g
+        assert len(g0) == {"sample": m, "pair": m - 1}.get(loc, len(g0)), name
+        touched = set()
+        for field in "th":
+            moved = {k: v.copy() for k, v in base.items()}
+            moved[field][j] += rng.normal(scale=1e-3, size=2)
+            g = RULES[name](build(**moved), CFG, False).g
+            touched |= set(np.flatnonzero(g != g0).tolist())
+        allowed = {"sample": {j}, "pair": {j - 1, j}, "ends": set()}[loc]
+        assert touched <= allowed, (name, touched)
+
+
+def _perturbed_scoop(seed: int, m: int = 12):
+    rng = np.random.default_rng(seed)
+    k = math.tan(10 * DEG)
+    sc = scoop(m=m, surface_slope=k)
+    sc.p[:, 1] += 0.004
+    t = sc.t + rng.normal(scale=5e-2, size=sc.t.shape)  # wiggles: both signs of rules 4, 5
+    t[m // 2] *= 1e-4  # the tip almost still at one sample
+    h = _dirs(sc.ha + rng.normal(scale=0.3, size=m))
+
+    def build(p, t, h):
+        return path_samples(p, h, 0.004 + k * (p[:, 0] - 0.6), np.full(len(p), k), t=t)
+
+    return sc, t, h, build
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_weighted_rules_have_the_rules_signs(seed: int) -> None:
+    """:data:`WEIGHTED_RULES`: the same feasible set as the rules (sign for sign) on a
+    scoop that breaks rules 4 and 5 at some samples, one of them almost still."""
+    sc, t, h, build = _perturbed_scoop(seed)
+    s = build(sc.p, t, h)
+    for name, (fn, _) in WEIGHTED_RULES.items():
+        g, gw = RULES[name](s, CFG, False).g, fn(s, CFG, False).g
+        assert (g > 0).any() and (g <= 0).any(), name  # the check can fail either way
+        np.testing.assert_array_equal(np.sign(gw), np.sign(g), err_msg=name)
+
+
+def test_weighted_rules_jacobians_match_central_differences() -> None:
+    sc, t, h, build = _perturbed_scoop(3)
+    base = build(sc.p, t, h)
+    assert np.abs(base.depth - CFG.below_surface_eps).min() > 1e-5  # rule 5's mask is stable
+    eps = 1e-7
+    for name, (fn, _) in WEIGHTED_RULES.items():
+        r = fn(base, CFG, True)
+        for key, arr in {"dt": t, "dh": h}.items():
+            fd = np.zeros_like(getattr(r, key))
+            for i in range(arr.shape[0]):
+                for c in range(2):
+                    args = [{"p": sc.p, "t": t.copy(), "h": h.copy()} for _ in range(2)]
+                    args[0][key[1]][i, c] += eps
+                    args[1][key[1]][i, c] -= eps
+                    fd[:, i, c] = (fn(build(**args[0]), CFG, False).g
+                                   - fn(build(**args[1]), CFG, False).g) / (2 * eps)
+            np.testing.assert_allclose(getattr(r, key), fd, rtol=1e-5, atol=1e-8,
+                                       err_msg=f"{name} {key}")
+        assert not np.any(r.dp), name

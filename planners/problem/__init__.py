@@ -9,6 +9,7 @@ Modules (each imports only the ones before it, never this package)::
     constraints  every constraint once: Constraint.margins -> rows / violation
     nlp          Problem: cached evaluations and stacked rows for SLSQP
     check        DenseCheck, check_samples, dense_check (judges every method)
+    refine       violating_fractions: where the dense check fails, as optimizer samples
     outcome      result_from, no_trajectory, request_summary (PlanResult assembly)
     solve        optimise: SLSQP / trust region (imports SciPy's optimizer; not re-exported)
 """

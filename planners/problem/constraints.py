@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from excav_gym.rules import RULE_INPUTS, RULES
+from excav_gym.rules import RULE_INPUTS, RULE_LOCALITY, RULES, WEIGHTED_RULES
 from planners.problem.layout import NJ
 from planners.problem.samples import Samples
 from planners.problem.setting import Setting
@@ -112,6 +112,27 @@ class Constraint:
         c = self.margins(s, setting).value
         return float(max(0.0, -np.min(c))) if c.size else 0.0
 
+    def sample_margins(self, s: Samples, setting: Setting) -> np.ndarray | None:
+        """The worst margin touching each sample ``[m]`` (natural units), or ``None`` where
+        the constraint has no place along the path (end conditions, the fill factor)."""
+        return None
+
+
+def _worst_per_sample(c: np.ndarray, m: int) -> np.ndarray:
+    """``c`` laid out as ``[..., m]`` (sample last) -> the minimum over the rest ``[m]``."""
+    return c.reshape(-1, m).min(axis=0)
+
+
+WEIGHTED = True
+"""Whether the optimizer linearises the norm-weighted forms of rules 4 and 5."""
+TYPICAL_PATH = 0.3
+"""A dig's typical tip path (m): :func:`translation_scale` divides it among the samples."""
+
+
+def translation_scale(m: int) -> float:
+    """A typical translation (m) between ``m`` optimizer samples of a dig."""
+    return TYPICAL_PATH / max(m - 1, 1)
+
 
 class Rule(Constraint):
     """One of the eight excavation rules: ``c = -g`` of :data:`excav_gym.rules.RULES`."""
@@ -119,17 +140,42 @@ class Rule(Constraint):
     def __init__(self, name: str) -> None:
         self.name = name
         self.fn = RULES[name]
+        self.weighted = WEIGHTED_RULES.get(name) if WEIGHTED else None
         self.inputs = tuple("pth".index(v) for v in RULE_INPUTS[name])
 
     def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
         r = self.fn(s.dig, setting.rules, s.jac)
         if not s.jac:
             return Margins(-r.g)
+        return self._chain(r, s)
+
+    def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
+        """The optimizer's rows: the norm-weighted margins where the rule has them
+        (:data:`excav_gym.rules.WEIGHTED_RULES`, divided by :func:`translation_scale` to
+        O(1)), else the rule's own."""
+        if self.weighted is None or not s.jac:
+            return super().rows(s, setting)
+        fn, power = self.weighted
+        m = self._chain(fn(s.dig, setting.rules, True), s)
+        f = translation_scale(s.dig.m) ** -power
+        return f * m.value, f * m.jac
+
+    def _chain(self, r, s: Samples) -> Margins:
         wrt = s.dig_jacobians  # d p, d t, d h / dx
         parts = (r.dp, r.dt, r.dh)
         k = len(r.g)
         j = sum(parts[i].reshape(k, -1) @ wrt[i] for i in self.inputs)  # the others are zero
         return Margins(-r.g, -j)
+
+    def sample_margins(self, s: Samples, setting: Setting) -> np.ndarray | None:
+        loc = RULE_LOCALITY[self.name]
+        if loc == "ends":
+            return None
+        c = -self.fn(s.dig, setting.rules, False).g
+        if loc == "sample":
+            return c
+        pad = np.full(1, np.inf)  # a pair margin touches both of its samples
+        return np.minimum(np.concatenate([c, pad]), np.concatenate([pad, c]))
 
 
 class FillFactor(Constraint):
@@ -191,6 +237,10 @@ class JointRate(Constraint):
         j = np.stack([(-sign * der / cap).transpose(1, 0, 2) for sign in (1.0, -1.0)])
         return Margins(c.ravel(), j.reshape(-1, der.shape[-1]))
 
+    def sample_margins(self, s: Samples, setting: Setting) -> np.ndarray | None:
+        val = s.joints(self.order)[0]
+        return _worst_per_sample(self.margins(s, setting).value, len(val))
+
     def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
         m = self.margins(s, setting, scaled=True)
         c = m.value.reshape(2, NJ, -1)
@@ -242,6 +292,10 @@ class Clearance(Constraint):
         dgap_dq = f * (p_q[..., 1, :] - slope[..., None] * p_q[..., 0, :])  # [P, m, 3]
         dgap_dx = np.matmul(dgap_dq[:, :, None, :], s.q_x[None])[:, :, 0]  # [P, m, nx]
         return Margins(gap.ravel(), dgap_dx.reshape(-1, dgap_dx.shape[-1]))
+
+    def sample_margins(self, s: Samples, setting: Setting) -> np.ndarray | None:
+        m = s.arm_points[0].shape[1]
+        return _worst_per_sample(self.margins(s, setting).value, m)
 
     def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
         m = self.margins(s, setting, scaled=True)

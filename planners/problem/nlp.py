@@ -27,11 +27,12 @@ class Problem:
         setting: Setting,
         per_segment: int,
         constraints: tuple[Constraint, ...] = CONSTRAINTS,
+        extra: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> None:
         self.layout = layout
         self.setting = setting
         self.constraints = tuple(c for c in constraints if c.in_optimizer)
-        self.seg, self.tau = optimizer_fractions(layout.n, per_segment)
+        self.seg, self.tau = optimizer_fractions(layout.n, per_segment, extra, setting.end_taus)
         self.sampler = FractionSampler(layout.n, self.seg, self.tau)
         self._ev: Evaluation | None = None
         self._cons: tuple[np.ndarray, np.ndarray] | None = None

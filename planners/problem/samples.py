@@ -29,23 +29,42 @@ from planners.problem.setting import Setting
 from planners.spline import FractionSampler, fractions_uniform
 
 END_TAU = 0.02
-"""Fraction of the first/last segment of the extra optimizer samples next to both ends."""
+"""Fraction of the first/last segment of the optimizer sample nearest to both ends."""
 
 DENSE_SAMPLES = 241
 """Uniform time samples of the dense check (the paper's length measure uses them too)."""
 
 
-def optimizer_fractions(n: int, per_segment: int) -> tuple[np.ndarray, np.ndarray]:
-    """Segments ``seg [m]`` and fractions ``tau [m]`` of the optimizer's samples.
+MIN_TAU_GAP = 1e-3
+"""Extra optimizer samples closer than this (fraction of a segment) to another are dropped
+(two samples at one time would make a zero translation)."""
 
-    ``per_segment`` uniform samples per segment, plus one right after the start and one
-    right before the end, so the entry and exit translations (rules 2, 3) are the
-    near-limit directions a dense check sees.
+
+def optimizer_fractions(
+    n: int, per_segment: int, extra: tuple[np.ndarray, np.ndarray] | None = None,
+    end_taus: tuple[float, ...] = (END_TAU,),
+) -> tuple[np.ndarray, np.ndarray]:
+    """Segments ``seg [m]`` and fractions ``tau [m]`` of the optimizer's samples, in time order.
+
+    ``per_segment`` uniform samples per segment, plus samples at fractions ``end_taus`` of
+    the first segment and as far before the end (``Setting.end_taus``), so the entry and
+    exit translations (rules 2, 3) are the near-limit directions a dense check sees, and so
+    is the turn of the direction there (rule 4); plus
+    ``extra = (seg, tau)`` where given (:mod:`planners.problem.refine`: where a dense check
+    failed). Fractions within :data:`MIN_TAU_GAP` of one already there are dropped.
     """
     seg, tau = fractions_uniform(n, per_segment)
-    seg = np.concatenate([seg[:1], [0], seg[1:-1], [n - 1], seg[-1:]])
-    tau = np.concatenate([tau[:1], [END_TAU], tau[1:-1], [1.0 - END_TAU], tau[-1:]])
-    return seg, tau
+    ends = np.asarray(end_taus, dtype=float)
+    e_seg = np.concatenate([np.zeros(ends.size, dtype=int), np.full(ends.size, n - 1)])
+    e_tau = np.concatenate([ends, 1.0 - ends])
+    if extra is not None and len(extra[0]):
+        e_seg = np.concatenate([e_seg, np.asarray(extra[0], dtype=int)])
+        e_tau = np.concatenate([e_tau, np.asarray(extra[1], dtype=float)])
+    for s_new, t_new in zip(e_seg, e_tau, strict=True):
+        if not np.any((seg == s_new) & (np.abs(tau - t_new) < MIN_TAU_GAP)):
+            seg, tau = np.append(seg, s_new), np.append(tau, t_new)
+    order = np.lexsort((tau, seg))
+    return seg[order], tau[order]
 
 
 def point_shifts(setting: Setting) -> np.ndarray:

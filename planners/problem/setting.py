@@ -46,7 +46,8 @@ class Setting:
     ``start_tol`` (m): allowed entry-point error. Margins: ``rules`` (as given: narrowed
     for the optimizer), ``kbf_margin`` (fraction of the band), ``limit_margin`` (factor
     on the caps). ``aggregate_limits``: joint-limit rows per ``"all"`` samples,
-    ``"segment"`` or ``"none"`` (one row per sample).
+    ``"segment"`` or ``"none"`` (one row per sample). ``end_taus``: fractions of the first
+    and last segment with an extra optimizer sample next to both ends.
     """
 
     arm: PlanarArm
@@ -66,6 +67,7 @@ class Setting:
     kbf_margin: float = KBF_MARGIN
     limit_margin: float = LIMIT_MARGIN
     aggregate_limits: str = "all"  # "all" | "segment" | "none" (one row per sample)
+    end_taus: tuple[float, ...] = (0.02,)
 
     @property
     def swing(self) -> float:
@@ -123,6 +125,7 @@ def make_setting(req: PlanRequest) -> Setting:
         q_upper=np.asarray(req.robot.position_upper[1:]),
         n_slices=req.n_slices,
         aggregate_limits=OBJECTIVES[req.objective].aggregate_limits,
+        end_taus=OBJECTIVES[req.objective].end_taus,
     )
 
 

@@ -48,14 +48,16 @@ def optimise(
     fixed_dt: bool = False,
     objective: str | None = None,
     trust: bool = True,
+    extra: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[np.ndarray, int, bool, str]:
     """Run SLSQP from ``x0``; returns ``(x, iterations, converged, message)``.
 
     ``objective=None`` uses the request's objective; ``"none"`` is a pure feasibility
     problem (stage 1 of the two-stage baseline). ``fixed_dt`` freezes the intervals.
-    ``trust`` runs SLSQP inside a box trust region (robust; default).
+    ``trust`` runs SLSQP inside a box trust region (robust; default). ``extra``: samples
+    ``(seg, tau)`` added to the ``per_segment`` ones (:mod:`planners.problem.refine`).
     """
-    prob = Problem(layout, setting, per_segment)
+    prob = Problem(layout, setting, per_segment, extra=extra)
     name = req.objective if objective is None else objective
     scale = OBJECTIVES[name].scale if name in OBJECTIVES else 1.0
 

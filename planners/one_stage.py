@@ -31,7 +31,7 @@ from planners.problem import (
     no_trajectory,
     result_from,
 )
-from planners.problem.refine import violating_fractions
+from planners.problem.refine import REFINE_ROUNDS, violating_fractions
 from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import PlanResult
@@ -136,10 +136,6 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
             msg = f"{msg}; returned the {warm_start}-objective warm start"
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
     return Attempt(x, f, it, ok, chk, msg, fallback)
-
-
-REFINE_ROUNDS = 4
-"""Exchange rounds after a solve whose dense check failed (each adds the failing samples)."""
 
 
 def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, chk: DenseCheck,

@@ -128,3 +128,15 @@ def test_time_objective_samples_more_near_both_ends() -> None:
     assert s_time.end_taus == (0.02, 0.05, 0.1) and s_len.end_taus == (0.02,)
     n_time = Problem(layout, s_time, 5).tau.size
     assert n_time == Problem(layout, s_len, 5).tau.size + 4
+
+
+def test_skip_leaves_out_the_named_constraints() -> None:
+    """The two-stage path stage skips the joint rates (stage 2 retimes them): with every
+    located constraint skipped, nothing is found."""
+    req, setting, layout, x = _case(0)
+    chk = check_setting(setting, req)
+    q, dt = layout.split(x)
+    _, sampler = spline_sampler(setting.swing, req.robot, q, dt)
+    everything = tuple(c.name for c in CONSTRAINTS)
+    assert violating_samples(chk, sampler, float(dt.sum())).size > 0
+    assert violating_samples(chk, sampler, float(dt.sum()), skip=everything).size == 0

@@ -42,6 +42,7 @@ from planners.problem import (
     no_trajectory,
     result_from,
 )
+from planners.problem.refine import REFINE_ROUNDS, violating_fractions
 from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import PlanResult
@@ -246,10 +247,12 @@ def stage2(req: PlanRequest, setting: Setting, x: np.ndarray) -> tuple[Retimed, 
 def two_stage(req: PlanRequest, setting: Setting, x0: np.ndarray) -> StageResult:
     """Stage 1 (feasibility, fixed intervals) from ``x0``, then stage 2 (toppra).
 
-    As the one-stage method does, a stage-1 path whose dense check fails is re-optimised
-    once with twice the samples; so is one whose retimed trajectory fails the dense check
-    on a path constraint (the retimed samples sit elsewhere on the path, and can see a
-    flicker of the translation that the stage-1 samples did not).
+    As the one-stage method does (:func:`planners.one_stage.refine`, up to
+    :data:`~planners.problem.refine.REFINE_ROUNDS` rounds), a stage-1 path whose dense check
+    fails is re-optimised with samples added where it fails; one whose retimed trajectory
+    fails the dense check on a path constraint (the retimed samples sit elsewhere on the
+    path, and can see a flicker of the translation that the stage-1 samples did not), or
+    whose failure has no place on the path, once with twice the samples.
     """
     layout = Layout(req.n_segments)
     per_segment = req.per_segment
@@ -257,7 +260,9 @@ def two_stage(req: PlanRequest, setting: Setting, x0: np.ndarray) -> StageResult
                               objective="none")
     chk1 = _stage1_check(req, setting, x)
     out: StageResult | None = None
-    for attempt in range(2):
+    seg, tau = np.zeros(0, dtype=int), np.zeros(0)
+    doubled = False
+    for attempt in range(1 + REFINE_ROUNDS):
         if not geometric_ok(chk1):
             out = StageResult(x, it, chk1, None, None, "stage 1 found no feasible path: "
                               + _worst_geometric(chk1))
@@ -270,11 +275,25 @@ def two_stage(req: PlanRequest, setting: Setting, x0: np.ndarray) -> StageResult
             out = StageResult(x, it, chk1, rt, chk, msg)
             if chk.ok or not _path_violation(chk):
                 return out
-        if attempt == 1 or not conv:
+        if attempt == REFINE_ROUNDS or not conv:
             break
-        per_segment *= 2  # refine the stage-1 sampling once and retry
+        # refine the stage-1 sampling and retry: as the one-stage method does, with samples
+        # where the stage-1 path fails its dense check; a retimed path's failure (its
+        # samples sit elsewhere on the path) or one with no place on it: twice the samples
+        s_new = t_new = np.zeros(0)
+        if not geometric_ok(chk1):
+            q, dt = layout.split(x)
+            _, sampler = spline_sampler(setting.swing, req.robot, q, dt)
+            s_new, t_new = violating_fractions(check_setting(setting, req), sampler, dt,
+                                               skip=GEOMETRIC)
+        if s_new.size:
+            seg, tau = np.concatenate([seg, s_new]), np.concatenate([tau, t_new])
+        elif doubled:
+            break
+        else:
+            per_segment, doubled = 2 * per_segment, True
         x2, it2, conv, _ = optimise(req, setting, layout, x, per_segment, fixed_dt=True,
-                                    objective="none")
+                                    objective="none", extra=(seg, tau) if seg.size else None)
         it += it2
         chk2 = _stage1_check(req, setting, x2)
         if not (geometric_ok(chk2) or chk2.max_violation < chk1.max_violation):

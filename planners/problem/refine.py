@@ -23,17 +23,23 @@ from planners.spline import fractions_at_times
 
 MAX_NEW = 24
 """At most this many samples per refinement (spread evenly over the failing ones)."""
+REFINE_ROUNDS = 4
+"""Re-solves after a solve whose dense check failed, each with the failing samples added
+(the one-stage planner and the two-stage baseline's path stage alike)."""
 
-def violating_samples(setting: Setting, sampler: Sampler, duration: float) -> np.ndarray:
+def violating_samples(setting: Setting, sampler: Sampler, duration: float,
+                      skip: tuple[str, ...] = ()) -> np.ndarray:
     """Times (s) where located constraints fail on the dense samples: for each run of
     consecutive failing samples, its first, middle and last sample (``setting``: the
-    margin-free check setting). Not every failing sample: a pairwise rule's tolerance is
+    margin-free check setting; ``skip``: names of constraints not to look at). Not every failing sample: a pairwise rule's tolerance is
     per pair, so samples at the dense spacing would demand a sharper turn than the check."""
     t = dense_times(duration)
     q, qd, qdd = sampler(t)
     s = DenseSamples(setting, q[:, 1:4], qd[:, 1:4], qdd[:, 1:4])
     bad = np.zeros(len(t), dtype=bool)
     for c in CONSTRAINTS:
+        if c.name in skip:
+            continue
         margins = c.sample_margins(s, setting)
         if margins is not None:
             bad |= margins < -c.tol
@@ -46,11 +52,12 @@ def violating_samples(setting: Setting, sampler: Sampler, duration: float) -> np
 
 
 def violating_fractions(
-    setting: Setting, sampler: Sampler, dt: np.ndarray, max_new: int = MAX_NEW
+    setting: Setting, sampler: Sampler, dt: np.ndarray, max_new: int = MAX_NEW,
+    skip: tuple[str, ...] = (),
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`violating_samples` of the spline with intervals ``dt [n]`` (s) as fractions
     ``(seg, tau)`` of its segments, at most ``max_new`` of them (empty: none located)."""
-    t = violating_samples(setting, sampler, float(np.sum(dt)))
+    t = violating_samples(setting, sampler, float(np.sum(dt)), skip)
     if t.size > max_new:
         t = t[np.linspace(0, t.size - 1, max_new).round().astype(int)]
     return fractions_at_times(dt, t)

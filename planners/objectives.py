@@ -48,7 +48,10 @@ class Objective:
     result; ``rescale_time``: then scale all intervals uniformly until the fastest sample
     meets its limit (the path, and so every path constraint, is unchanged by that).
     ``end_taus``: fractions of the first and last segment with an extra optimizer sample
-    next to both ends (:func:`planners.problem.samples.optimizer_fractions`).
+    next to both ends (:func:`planners.problem.samples.optimizer_fractions`);
+    ``weighted_rules``: the optimizer linearises the norm-weighted forms of rules 4 and 5
+    first (:data:`excav_gym.rules.WEIGHTED_RULES`), and re-solves with the rules' own rows
+    where the dense check still fails (:func:`planners.one_stage.attempt`).
     """
 
     fn: Callable
@@ -58,6 +61,7 @@ class Objective:
     warm_start: str | None = None
     rescale_time: bool = False
     end_taus: tuple[float, ...] = (0.02,)
+    weighted_rules: bool = False
 
     def __call__(self, ev) -> tuple[float, np.ndarray]:
         return self.fn(ev)
@@ -68,12 +72,16 @@ OBJECTIVES: dict[str, Objective] = {
     "time": Objective(
         total_time, scale=0.05, trust_region=True, aggregate_limits="none",
         warm_start="length", rescale_time=True, end_taus=(0.02, 0.05, 0.1),
+        weighted_rules=True,
     ),
 }
 """Objective name -> :class:`Objective`; the command line's ``--objective`` choices.
 
 The time objective has two more end samples: a time-optimal motion brakes hard into rest,
 and its direction turned counter-clockwise between the samples there (rule 4 failed on the
-dense check, 2026-12-21: 23/24 with them against 15/24 on the 12 conditions). The length
-objective keeps one: with three, its minimum-length paths ended so that TOPP-RA reported
-them uncontrollable (two-stage-length 2/12 against 12/12)."""
+dense check; 2026-12-21, the 12 conditions from two perturbed starts: 24/24 with them
+against 20/24). The length objective keeps one: with three, its minimum-length paths ended
+so that TOPP-RA reported them uncontrollable (two-stage-length 2/12 against 12/12). The
+time objective's weighted rows converge 2-4x faster on the 12 conditions but pass the
+dense check less often on random terrain (25/33 alone, 31/33 with the re-solve on the
+rules' own rows, 33/33 with those rows only); see docs/results/planner_weighted_rules."""

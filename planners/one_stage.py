@@ -126,6 +126,18 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
         # the optimizer's samples passed but the dense check did not: refine the sampling
         x, it2, ok, chk, msg = refine(req, setting, layout, x, chk, msg, **kw)
         it += it2
+    if not chk.ok and setting.weighted_rules:
+        # the weighted rows let the direction turn where the tip is almost still: go on
+        # from there with the rules' own rows
+        unit = dataclasses.replace(setting, weighted_rules=False)
+        x2, it2, ok2, msg2 = optimise(req, unit, layout, x, req.per_segment, **kw)
+        it += it2
+        chk2 = _check_x(checker, req, layout, x2)
+        if not chk2.ok and ok2:
+            x2, it3, ok2, chk2, msg2 = refine(req, unit, layout, x2, chk2, msg2, **kw)
+            it += it3
+        if chk2.ok or chk2.max_violation < chk.max_violation:
+            x, ok, chk, msg = x2, ok2, chk2, msg2 + "; re-solved with the rules' own rows"
     fallback = False
     if not chk.ok and warm_start is not None:
         # fall back on the warm start (already feasible, time-rescaled): a valid plan, but

@@ -123,15 +123,6 @@ def _worst_per_sample(c: np.ndarray, m: int) -> np.ndarray:
     return c.reshape(-1, m).min(axis=0)
 
 
-WEIGHTED = False
-"""Whether the optimizer linearises the norm-weighted forms of rules 4 and 5 (read at every
-evaluation; an experiment switch, off by default). Measured 2026-12-21 (time objective,
-single start, vmax 0.3, with the time objective's end samples and the exchange refinement):
-on the paper's 12 conditions it converges 2-4x faster (median 1.5 s against 3-6.7 s,
-23/24 against 24/24 over two perturbed starts), but on the 100-request sweep it passes
-84/100 against 97/100 (random terrain 25/33 against 33/33: its rows vanish where the tip
-is almost still, and the direction turns there between samples). Divided by a soft norm
-``sqrt(|t|^2 + eps^2)`` (eps 0.1 of the typical translation): 28/33 and 20/24."""
 TYPICAL_PATH = 0.3
 """A dig's typical tip path (m): :func:`translation_scale` divides it among the samples."""
 
@@ -157,10 +148,10 @@ class Rule(Constraint):
         return self._chain(r, s)
 
     def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
-        """The optimizer's rows: with :data:`WEIGHTED`, the norm-weighted margins where the
-        rule has them (:data:`excav_gym.rules.WEIGHTED_RULES`, divided by
+        """The optimizer's rows: with ``setting.weighted_rules``, the norm-weighted margins
+        where the rule has them (:data:`excav_gym.rules.WEIGHTED_RULES`, divided by
         :func:`translation_scale` to O(1)); else the rule's own."""
-        if not WEIGHTED or self.weighted is None or not s.jac:
+        if not setting.weighted_rules or self.weighted is None or not s.jac:
             return super().rows(s, setting)
         fn, power = self.weighted
         m = self._chain(fn(s.dig, setting.rules, True), s)

@@ -47,7 +47,9 @@ class Setting:
     for the optimizer), ``kbf_margin`` (fraction of the band), ``limit_margin`` (factor
     on the caps). ``aggregate_limits``: joint-limit rows per ``"all"`` samples,
     ``"segment"`` or ``"none"`` (one row per sample). ``end_taus``: fractions of the first
-    and last segment with an extra optimizer sample next to both ends.
+    and last segment with an extra optimizer sample next to both ends. ``weighted_rules``:
+    the optimizer linearises the norm-weighted forms of rules 4 and 5
+    (:data:`excav_gym.rules.WEIGHTED_RULES`).
     """
 
     arm: PlanarArm
@@ -68,6 +70,7 @@ class Setting:
     limit_margin: float = LIMIT_MARGIN
     aggregate_limits: str = "all"  # "all" | "segment" | "none" (one row per sample)
     end_taus: tuple[float, ...] = (0.02,)
+    weighted_rules: bool = False
 
     @property
     def swing(self) -> float:
@@ -126,6 +129,7 @@ def make_setting(req: PlanRequest) -> Setting:
         n_slices=req.n_slices,
         aggregate_limits=OBJECTIVES[req.objective].aggregate_limits,
         end_taus=OBJECTIVES[req.objective].end_taus,
+        weighted_rules=OBJECTIVES[req.objective].weighted_rules or req.finish_time is not None,
     )
 
 

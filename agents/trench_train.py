@@ -510,7 +510,7 @@ def parser(prog: str = "train.py --env trench") -> argparse.ArgumentParser:
     p.add_argument("--demos", default=None,
                    help="demos.npz of an earlier trench run (instead of collecting)")
     p.add_argument("--eval-every", type=int, default=None,
-                   help="cycles between learning-curve points (0: off; default: 250)")
+                   help="cycles between learning-curve points (0: off; default: 200)")
     p.add_argument("--config", type=Path, default=None, help="YAML over the defaults")
     p.add_argument("--out", type=Path, default=None,
                    help="run folder (default: runs/trench-<algo>-<warmstart>-seed<N>-<time>)")

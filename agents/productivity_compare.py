@@ -5,8 +5,10 @@ folder's ``results.json``, matches episodes by terrain seed and prints, per comp
 ``A vs B``: success counts, mean cycles and total time (s) with the relative change, the
 paired mean differences (A minus B) with a percentile-bootstrap 95 % CI, how many terrains
 A finishes in fewer / more cycles, the seeds only one of them solves, and the rule cost per
-cycle of each. With several ``A`` runs (``--pool``), one more row pools them (e.g. training
-seeds of a scheduler against the same procedure).
+cycle of each. With several ``A`` runs (``--pairs``), one more row pools them (e.g. training
+seeds of a scheduler against the same procedure). ``--cycles`` adds where each run's cycles
+and rule cost went (:func:`cycle_breakdown`: completed digs, digs that ended otherwise by
+reason, requests that ran no dig).
 """
 
 from __future__ import annotations
@@ -82,6 +84,43 @@ def pooled(pairs: list[tuple[dict[int, dict], dict[int, dict]]]) -> dict:
     return rec
 
 
+def cycle_breakdown(eps: list[dict]) -> dict:
+    """Where the cycles and the rule cost of some episodes went, from their ``per_cycle``
+    records: digs that completed (``dig_reason == "success"``), digs that ended otherwise
+    (by reason: ``arm_contact``, ``left_terrain``, ...), requests that ran no dig
+    (``feasible`` false: no start pose or no plan), and the mean decision (planning) time
+    per cycle (s)."""
+    cycles = [c for e in eps for c in e.get("per_cycle", [])]
+    if not cycles:
+        raise ValueError("the episodes have no per_cycle records")
+    done = [c for c in cycles if c["feasible"] and c["dig_reason"] == "success"]
+    ended: dict[str, list[dict]] = {}
+    for c in cycles:
+        if c["feasible"] and c["dig_reason"] != "success":
+            ended.setdefault(str(c["dig_reason"]), []).append(c)
+    cost = lambda cs: float(sum(c["cost"] for c in cs))  # noqa: E731
+    return {
+        "episodes": len(eps), "cycles": len(cycles), "cost": cost(cycles),
+        "digs_done": len(done), "cost_per_done_dig": cost(done) / max(len(done), 1),
+        "digs_ended": {k: {"cycles": len(v), "cost": cost(v)} for k, v in sorted(ended.items())},
+        "no_dig": sum(not c["feasible"] for c in cycles),
+        "decide_s_per_cycle": float(np.mean([c.get("decide_s", np.nan) for c in cycles])),
+    }
+
+
+def cycles_markdown(rows: list[tuple[str, dict]]) -> str:
+    """The :func:`cycle_breakdown` table."""
+    out = ["| run | episodes | cycles | rule cost | completed digs (cost per dig) "
+           "| digs ended otherwise: cycles (cost) | requests with no dig | decision s per cycle |",
+           "|---|---:|---:|---:|---|---|---:|---:|"]
+    for name, r in rows:
+        ended = ", ".join(f"{k} {v['cycles']} ({v['cost']:.2f})" for k, v in r["digs_ended"].items())
+        out.append(f"| {name} | {r['episodes']} | {r['cycles']} | {r['cost']:.2f} "
+                   f"| {r['digs_done']} ({r['cost_per_done_dig']:.4f}) | {ended or '-'} "
+                   f"| {r['no_dig']} | {r['decide_s_per_cycle']:.2f} |")
+    return "\n".join(out) + "\n"
+
+
 def _pct(new: float, old: float) -> str:
     return f"{100.0 * (new - old) / old:+.0f} %" if old else "n/a"
 
@@ -112,6 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--pairs", action="store_true",
                    help="the folders are (A, B) pairs; adds a pooled row over the pairs")
     p.add_argument("--json", type=Path, default=None, help="write the records here")
+    p.add_argument("--cycles", action="store_true",
+                   help="also tabulate where each run's cycles and rule cost went")
     a = p.parse_args(argv)
     try:
         if len(a.runs) < 2 or (a.pairs and len(a.runs) % 2):
@@ -123,14 +164,25 @@ def main(argv: list[str] | None = None) -> int:
                 for (x, y), (lx, ly) in zip(pairs, loaded, strict=True)]
         if a.pairs and len(pairs) > 1:
             rows.append((f"pooled ({len(pairs)} pairs)", pooled(loaded)))
+        runs: dict[str, dict[int, dict]] = {}  # each folder once, in order
+        for (x, y), (lx, ly) in zip(pairs, loaded, strict=True):
+            runs.setdefault(str(x), lx)
+            runs.setdefault(str(y), ly)
+        breakdown = ([(Path(r).name, cycle_breakdown(list(run.values()))) for r, run in runs.items()]
+                     if a.cycles else [])
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     sys.stdout.write(markdown(rows))
+    if breakdown:
+        sys.stdout.write("\n" + cycles_markdown(breakdown))
     if a.json is not None:
         from excav_gym.fileio import write_json_atomic
 
-        write_json_atomic(a.json, {"comparisons": [{"name": n, **r} for n, r in rows]})
+        rec = {"comparisons": [{"name": n, **r} for n, r in rows]}
+        if breakdown:
+            rec["cycles"] = [{"run": n, **r} for n, r in breakdown]
+        write_json_atomic(a.json, rec)
     return 0
 
 

@@ -52,3 +52,39 @@ def test_cli_table_and_bad_input(tmp_path, capsys):
     assert "share no terrain seed" in capsys.readouterr().err
     assert pc.main([str(a), str(tmp_path / "missing")]) == 2
     assert pc.main(["--pairs", str(a), str(b), str(a)]) == 2
+
+
+def _cycle(reason, cost, feasible=True, decide=1.0):
+    return {"dig_reason": reason, "cost": cost, "feasible": feasible, "decide_s": decide}
+
+
+def test_cycle_breakdown_splits_cycles_and_cost_by_outcome():
+    eps = [{"seed": 1, "per_cycle": [_cycle("success", 0.1), _cycle("arm_contact", 2.0),
+                                     _cycle("no_plan", 0.0, feasible=False, decide=7.0)]},
+           {"seed": 2, "per_cycle": [_cycle("success", 0.3), _cycle("left_terrain", 1.0),
+                                     _cycle("arm_contact", 0.5)]}]
+    r = pc.cycle_breakdown(eps)
+    assert r["episodes"] == 2 and r["cycles"] == 6 and r["cost"] == pytest.approx(3.9)
+    assert r["digs_done"] == 2 and r["cost_per_done_dig"] == pytest.approx(0.2)
+    assert r["digs_ended"] == {"arm_contact": {"cycles": 2, "cost": 2.5},
+                               "left_terrain": {"cycles": 1, "cost": 1.0}}
+    assert r["no_dig"] == 1 and r["decide_s_per_cycle"] == pytest.approx(12.0 / 6)
+    with pytest.raises(ValueError, match="per_cycle"):
+        pc.cycle_breakdown([{"seed": 3}])
+
+
+def test_cli_cycles_table_lists_each_folder_once(tmp_path, capsys):
+    def run(name, reason):
+        d = tmp_path / name
+        d.mkdir()
+        e = {"seed": 1, "cycles": 1, "total_time": 20.0, "cost": 0.5, "success": True,
+             "per_cycle": [_cycle(reason, 0.5)]}
+        (d / "results.json").write_text(json.dumps({"episodes": [e]}))
+        return str(d)
+
+    a, b, c = run("a", "success"), run("b", "arm_contact"), run("c", "success")
+    out = tmp_path / "cmp.json"
+    assert pc.main([a, b, c, "--cycles", "--json", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert text.count("| a | 1 | 1 |") == 1 and "arm_contact 1 (0.50)" in text
+    assert [r["run"] for r in json.loads(out.read_text())["cycles"]] == ["a", "b", "c"]

@@ -31,7 +31,9 @@ from planners.problem import (
     no_trajectory,
     result_from,
 )
+from planners.problem.constraints import RULE_TOL, TOLERANCES
 from planners.problem.refine import REFINE_ROUNDS, violating_fractions
+from planners.problem.samples import dense_times
 from planners.problem.solve import optimise
 from planners.request import PlanRequest
 from planners.result import PlanResult
@@ -54,6 +56,8 @@ class Attempt:
     message: str
     fallback: bool = False
     """The result is the warm start, not this objective's own solve (``one-stage-warm``)."""
+    retimed: float | None = None
+    """Factor by which :func:`retime_to_limits` stretched every interval (``None``: not)."""
 
 
 PAPER_DT_INIT = 2.0
@@ -116,6 +120,9 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
     x, it, ok, msg = optimise(req, setting, layout, xf, req.per_segment, trust=not plain, **kw)
     it += it0
     chk = _check_x(checker, req, layout, x)
+    retimed = None
+    if not chk.ok and free_time and only_rates_fail(chk):
+        x, chk, retimed = _retimed_if_it_passes(checker, req, layout, x, chk)
     if plain and not (ok and chk.ok):
         x2, it2, ok2, msg2 = optimise(req, setting, layout, xf, req.per_segment, **kw)
         it += it2
@@ -138,6 +145,8 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
             it += it3
         if chk2.ok or chk2.max_violation < chk.max_violation:
             x, ok, chk, msg = x2, ok2, chk2, msg2 + "; re-solved with the rules' own rows"
+    if not chk.ok and free_time and only_rates_fail(chk):
+        x, chk, retimed = _retimed_if_it_passes(checker, req, layout, x, chk)
     fallback = False
     if not chk.ok and warm_start is not None:
         # fall back on the warm start (already feasible, time-rescaled): a valid plan, but
@@ -147,7 +156,44 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
             x, chk, fallback = xf, chk_w, True
             msg = f"{msg}; returned the {warm_start}-objective warm start"
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
-    return Attempt(x, f, it, ok, chk, msg, fallback)
+    if retimed is not None:
+        msg += f"; retimed x{retimed:.4f} to the dense joint-rate limits"
+    return Attempt(x, f, it, ok, chk, msg, fallback, retimed)
+
+
+def _retimed_if_it_passes(checker: Setting, req: PlanRequest, layout: Layout, x: np.ndarray,
+                          chk: DenseCheck) -> tuple[np.ndarray, DenseCheck, float | None]:
+    """:func:`retime_to_limits` where that passes the dense check, else ``x`` unchanged."""
+    x2, chk2, s = retime_to_limits(checker, req, layout, x)
+    return (x2, chk2, s) if chk2.ok else (x, chk, None)
+
+
+RATE_CONSTRAINTS = ("velocity", "acceleration")
+"""The dense-check constraints a uniform time scaling can repair."""
+
+
+def only_rates_fail(chk: DenseCheck) -> bool:
+    """Whether every failing constraint of ``chk`` is a joint-rate limit."""
+    bad = [k for k, v in chk.violations.items() if v > TOLERANCES.get(k, RULE_TOL)]
+    return bool(bad) and all(k in RATE_CONSTRAINTS for k in bad)
+
+
+def retime_to_limits(checker: Setting, req: PlanRequest, layout: Layout, x: np.ndarray,
+                     ) -> tuple[np.ndarray, DenseCheck, float]:
+    """Stretch every interval by the one factor that brings the dense samples' joint
+    velocities and accelerations within the limits of ``checker`` (the margin-free check
+    setting): the path, and with it every rule, K_bf and clearance, is unchanged;
+    velocities scale by ``1/s``, accelerations by ``1/s^2``. Returns the retimed ``x``,
+    its dense check and ``s`` (> 1). The time objective's optimum saturates the limits at
+    its samples, so between them a spline can exceed them by a little."""
+    q, dt = layout.split(x)
+    _, sampler = spline_sampler(checker.swing, req.robot, q, dt)
+    _, qd, qdd = sampler(dense_times(float(np.sum(dt))))
+    rv = float(np.max(np.abs(qd[:, 1:4]))) / checker.vmax
+    ra = float(np.max(np.abs(qdd[:, 1:4]))) / checker.amax
+    s = max(1.0, rv, float(np.sqrt(ra))) * (1.0 + 1e-6)
+    x2 = layout.join(q, np.minimum(dt * s, req.dt_bounds[1]))  # s > 1: only the upper bound
+    return x2, _check_x(checker, req, layout, x2), s
 
 
 def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, chk: DenseCheck,
@@ -155,9 +201,10 @@ def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, ch
     """Re-solve with the dense check's failing samples added to the optimizer's
     (:func:`~planners.problem.refine.violating_fractions`), each round from the last
     round's result, up to :data:`REFINE_ROUNDS` times; where no failure has a place on the
-    path (an end rule, K_bf), once with twice the samples per segment. Returns the best
-    result (passing, else least violating) as ``(x, iterations, optimizer_ok, check,
-    message)``.
+    path (an end rule), once with twice the samples per segment. Where the dense check's
+    K_bf fails, the next round shifts the optimizer's K_bf by the difference between the
+    two (``Setting.kbf_bias``). Returns the best result (passing, else least violating) as
+    ``(x, iterations, optimizer_ok, check, message)``.
     """
     checker = check_setting(setting, req)
     seg, tau = np.zeros(0, dtype=int), np.zeros(0)
@@ -166,10 +213,21 @@ def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, ch
         q, dt = layout.split(x)
         _, sampler = spline_sampler(setting.swing, req.robot, q, dt)
         s_new, t_new = violating_fractions(checker, sampler, dt)
-        doubled = s_new.size == 0
-        if doubled and seg.size:
+        biased = chk.violations["kbf"] > TOLERANCES["kbf"]
+        if biased:
+            # K_bf is an integral over the path: where the optimizer's samples misjudge it,
+            # shift its band by the dense check's difference (no place to add samples)
+            extra = (seg, tau) if seg.size else None
+            k_opt = Problem(layout, setting, req.per_segment, extra=extra).evaluate(x).fill_factor[0]
+            setting = dataclasses.replace(setting, kbf_bias=chk.kbf - k_opt)
+        doubled = s_new.size == 0 and not biased
+        if s_new.size == 0 and seg.size and not biased:
             break  # the located failures are gone; what is left has no place on the path
-        if doubled:
+        if biased and s_new.size == 0:
+            x, it2, ok, msg = optimise(req, setting, layout, x, req.per_segment,
+                                       extra=(seg, tau) if seg.size else None, **kw)
+            msg += f"; refined: K_bf bias {setting.kbf_bias:+.4f}"
+        elif doubled:
             x, it2, ok, msg = optimise(req, setting, layout, x, 2 * req.per_segment, **kw)
             msg += "; refined: twice the samples"
         else:
@@ -267,12 +325,17 @@ def plan(req: PlanRequest, warm: bool = False) -> PlanResult:
     elapsed = time.perf_counter() - t0
     extra = {"starts": len(attempts), "feasible_starts": len(feasible), "solver": req.solver,
              "dt_init": dt_init, "warm_start": OBJECTIVES[req.objective].warm_start if warm else None,
-             "fallback_starts": sum(a.fallback for a in attempts), "fallback": False}
+             "fallback_starts": sum(a.fallback for a in attempts), "fallback": False,
+             "retimed_starts": sum(a.retimed is not None for a in attempts)}
     if ipopt:
         extra["unconverged_starts"] = sum(not a.optimizer_ok for a in attempts)
     if feasible:
         best = min(feasible, key=lambda a: a.objective)
         status, msg = "success", f"feasible plan found ({len(feasible)}/{len(attempts)} starts)"
+        extra["retimed"] = best.retimed
+        if best.retimed is not None:
+            msg += (f"; its intervals were stretched x{best.retimed:.4f} to meet the dense "
+                    "joint-rate limits")
         if best.fallback:
             extra["fallback"] = True
             msg += (f"; fallback: the plan is the {extra['warm_start']}-objective warm start, "

@@ -313,7 +313,7 @@ def test_warm_method_records_its_warm_start_and_flags_a_fallback(monkeypatch):
     def failing_time_phase(req, setting, layout, x0, per_segment, objective=None, **kw):
         if objective is None and req.objective == "time":  # the time objective's own solve
             x = np.array(x0, dtype=float)
-            x[layout.dt_slice] = req.dt_bounds[0]  # far too fast: fails the dense check
+            x[: layout.n_q] = np.tile(x[:3], layout.n + 1)  # no motion: fails K_bf
             return x, 1, False, "forced failure"
         return real(req, setting, layout, x0, per_segment, objective=objective, **kw)
 

@@ -177,8 +177,8 @@ class Rule(Constraint):
 
 
 class FillFactor(Constraint):
-    """``K_bf`` of the swept volume inside the band, shrunk by ``setting.kbf_margin``:
-    ``c = [K - lo, hi - K]`` (dimensionless)."""
+    """``K_bf`` of the swept volume (plus ``setting.kbf_bias``) inside the band, shrunk by
+    ``setting.kbf_margin``: ``c = [K - lo, hi - K]`` (dimensionless)."""
 
     name = "kbf"
 
@@ -189,6 +189,7 @@ class FillFactor(Constraint):
         mhi = hi - setting.kbf_margin * max(hi - lo, 0.05 * lo)
         if mhi < mlo:
             mlo = mhi = 0.5 * (lo + hi)
+        k = k + setting.kbf_bias
         return Margins(np.array([k - mlo, mhi - k]), None if kx is None else np.stack([kx, -kx]))
 
 

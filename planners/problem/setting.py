@@ -49,7 +49,9 @@ class Setting:
     ``"segment"`` or ``"none"`` (one row per sample). ``end_taus``: fractions of the first
     and last segment with an extra optimizer sample next to both ends. ``weighted_rules``:
     the optimizer linearises the norm-weighted forms of rules 4 and 5
-    (:data:`excav_gym.rules.WEIGHTED_RULES`).
+    (:data:`excav_gym.rules.WEIGHTED_RULES`). ``kbf_bias``: added to the optimizer's K_bf
+    before its band is applied: the dense check's K_bf minus the optimizer's at a solution
+    that failed the check on K_bf (:func:`planners.one_stage.refine`; 0 otherwise).
     """
 
     arm: PlanarArm
@@ -71,6 +73,7 @@ class Setting:
     aggregate_limits: str = "all"  # "all" | "segment" | "none" (one row per sample)
     end_taus: tuple[float, ...] = (0.02,)
     weighted_rules: bool = False
+    kbf_bias: float = 0.0
 
     @property
     def swing(self) -> float:
@@ -136,4 +139,5 @@ def make_setting(req: PlanRequest) -> Setting:
 def check_setting(setting: Setting, req: PlanRequest) -> Setting:
     """The same setting without the optimizer's margins: the request's own rules, the
     full fill-factor band and the full joint caps (what the dense check judges)."""
-    return dataclasses.replace(setting, rules=req.rules, kbf_margin=0.0, limit_margin=1.0)
+    return dataclasses.replace(setting, rules=req.rules, kbf_margin=0.0, limit_margin=1.0,
+                               kbf_bias=0.0)

@@ -1,4 +1,5 @@
-"""SLSQP on the planning problem: plain, over log-intervals, or inside a box trust region.
+"""SLSQP on the planning problem: plain, over log-intervals, or inside a box trust region
+(restarted per box, or moving with one quasi-Newton matrix: :mod:`.moving_box`).
 
 :func:`optimise` is the solver of the spline methods: the one-stage planner (every phase
 of :mod:`planners.one_stage`) and stage 1 of the two-stage baseline (feasibility with
@@ -16,6 +17,7 @@ from scipy.optimize import minimize
 
 from planners.objectives import OBJECTIVES
 from planners.problem.layout import Layout
+from planners.problem.moving_box import moving_box
 from planners.problem.nlp import Problem
 from planners.problem.setting import Setting
 from planners.request import PlanRequest
@@ -54,7 +56,10 @@ def optimise(
 
     ``objective=None`` uses the request's objective; ``"none"`` is a pure feasibility
     problem (stage 1 of the two-stage baseline). ``fixed_dt`` freezes the intervals.
-    ``trust`` runs SLSQP inside a box trust region (robust; default). ``extra``: samples
+    ``trust`` runs SLSQP inside a box trust region (robust; default): the moving box of
+    :mod:`~planners.problem.moving_box` where the objective asks for it
+    (:attr:`~planners.objectives.Objective.moving_box`), else a fresh SLSQP call per box
+    (:func:`_trust_region`; feasibility problems always). ``extra``: samples
     ``(seg, tau)`` added to the ``per_segment`` ones (:mod:`planners.problem.refine`).
     """
     prob = Problem(layout, setting, per_segment, extra=extra)
@@ -90,6 +95,14 @@ def optimise(
             res = _slsqp(fun, x0, bounds, cons, req.max_iter)
             return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
         return _slsqp_log_dt(fun, cons, x0, bounds, layout, req.max_iter)
+    if name in OBJECTIVES and OBJECTIVES[name].moving_box:
+        def rows(x):
+            c, j = prob.inequalities(x)
+            if len(cons) == 1:
+                return c, j
+            return (np.concatenate([*(con["fun"](x) for con in cons[1:]), c]),
+                    np.concatenate([*(con["jac"](x) for con in cons[1:]), j]))
+        return moving_box(fun, rows, len(cons) - 1, x0, bounds, layout.n_q, req.max_iter)
     return _trust_region(fun, prob, cons, x0, bounds, layout, req.max_iter)
 
 

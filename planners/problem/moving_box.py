@@ -202,8 +202,8 @@ def moving_box(fun: Objective, rows: Rows, meq: int, x0: np.ndarray, bounds: np.
     if _violation(np.asarray(c0), meq) <= opts.feasible:
         best.offer(x, fun(x)[0])
     iterations, last, msg = 0, best.f, "segments exhausted"
-    radius, lost = opts.radius, 0
-    for _ in range(opts.max_segments):
+    radius, lost, segments = opts.radius, 0, 0
+    while segments < opts.max_segments:
         if iterations >= max_iter:
             msg = "iteration limit"
             break
@@ -211,6 +211,7 @@ def moving_box(fun: Objective, rows: Rows, meq: int, x0: np.ndarray, bounds: np.
                              radius=radius)
         iterations += max(seg.iterations, 1)
         x = seg.x
+        segments += 1
         if seg.violation > opts.feasible:
             rest = kernel_segment(fun, rows, meq, x, bounds, n_add,
                                   max(1, min(opts.restore_iter, max_iter - iterations)), opts,

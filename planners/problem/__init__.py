@@ -11,6 +11,7 @@ Modules (each imports only the ones before it, never this package)::
     check        DenseCheck, check_samples, dense_check (judges every method)
     refine       violating_fractions: where the dense check fails, as optimizer samples
     outcome      result_from, no_trajectory, request_summary (PlanResult assembly)
+    moving_box   SLSQP's kernel in a moving box, one BFGS matrix per segment (not re-exported)
     solve        optimise: SLSQP / trust region (imports SciPy's optimizer; not re-exported)
 """
 

@@ -52,8 +52,8 @@ class Objective:
     ``weighted_rules``: the optimizer linearises the norm-weighted forms of rules 4 and 5
     first (:data:`excav_gym.rules.WEIGHTED_RULES`), and re-solves with the rules' own rows
     where the dense check still fails (:func:`planners.one_stage.attempt`);
-    ``moving_box``: its trust region is :func:`planners.problem.moving_box.moving_box`
-    (one quasi-Newton matrix across boxes) instead of a fresh SLSQP call per box.
+    ``box``: its trust region, a name in :data:`planners.problem.solve.BOXES` (``"moving"``:
+    one quasi-Newton matrix across boxes; ``"restart"``: a fresh SLSQP call per box).
     """
 
     fn: Callable
@@ -64,7 +64,7 @@ class Objective:
     rescale_time: bool = False
     end_taus: tuple[float, ...] = (0.02,)
     weighted_rules: bool = False
-    moving_box: bool = False
+    box: str = "restart"
 
     def __call__(self, ev) -> tuple[float, np.ndarray]:
         return self.fn(ev)
@@ -75,7 +75,7 @@ OBJECTIVES: dict[str, Objective] = {
     "time": Objective(
         total_time, scale=0.05, trust_region=True, aggregate_limits="none",
         warm_start="length", rescale_time=True, end_taus=(0.02, 0.05, 0.1),
-        weighted_rules=True, moving_box=True,
+        weighted_rules=True, box="moving",
     ),
 }
 """Objective name -> :class:`Objective`; the command line's ``--objective`` choices.

@@ -58,6 +58,8 @@ class Attempt:
     """The result is the warm start, not this objective's own solve (``one-stage-warm``)."""
     retimed: float | None = None
     """Factor by which :func:`retime_to_limits` stretched every interval (``None``: not)."""
+    second_box: str | None = None
+    """The trust region of a second solve after the objective's own failed the dense check."""
 
 
 PAPER_DT_INIT = 2.0
@@ -158,7 +160,18 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
     f = OBJECTIVES[req.objective](Problem(layout, setting, req.per_segment).evaluate(x))[0]
     if retimed is not None:
         msg += f"; retimed x{retimed:.4f} to the dense joint-rate limits"
-    return Attempt(x, f, it, ok, chk, msg, fallback, retimed)
+    out = Attempt(x, f, it, ok, chk, msg, fallback, retimed)
+    if not chk.ok and kw.get("box") is None and spec.box != "restart":
+        # the moving box's result fails the dense check after every repair: solve again from
+        # the same start with a fresh SLSQP call per box (a second local solver, recorded)
+        again = attempt(req, setting, x0, warm=warm, **{**kw, "box": "restart"})
+        again.iterations += out.iterations
+        again.second_box = "restart"
+        if again.check.ok or again.check.max_violation < chk.max_violation:
+            again.message += "; re-solved with the restart-box trust region"
+            return again
+        out.iterations = again.iterations
+    return out
 
 
 def _retimed_if_it_passes(checker: Setting, req: PlanRequest, layout: Layout, x: np.ndarray,
@@ -326,13 +339,18 @@ def plan(req: PlanRequest, warm: bool = False) -> PlanResult:
     extra = {"starts": len(attempts), "feasible_starts": len(feasible), "solver": req.solver,
              "dt_init": dt_init, "warm_start": OBJECTIVES[req.objective].warm_start if warm else None,
              "fallback_starts": sum(a.fallback for a in attempts), "fallback": False,
-             "retimed_starts": sum(a.retimed is not None for a in attempts)}
+             "retimed_starts": sum(a.retimed is not None for a in attempts),
+             "second_box_starts": sum(a.second_box is not None for a in attempts)}
     if ipopt:
         extra["unconverged_starts"] = sum(not a.optimizer_ok for a in attempts)
     if feasible:
         best = min(feasible, key=lambda a: a.objective)
         status, msg = "success", f"feasible plan found ({len(feasible)}/{len(attempts)} starts)"
         extra["retimed"] = best.retimed
+        extra["second_box"] = best.second_box
+        if best.second_box is not None:
+            msg += (f"; solved again with the {best.second_box}-box trust region (the moving "
+                    "box's plan failed the dense check)")
         if best.retimed is not None:
             msg += (f"; its intervals were stretched x{best.retimed:.4f} to meet the dense "
                     "joint-rate limits")

@@ -165,3 +165,31 @@ def test_time_plan_records_its_retiming() -> None:
     if res.extra["retimed"] is not None:
         assert res.extra["retimed"] > 1.0
         assert "stretched" in res.message
+
+
+def test_a_failed_moving_box_solve_is_solved_again_with_restart_boxes(monkeypatch) -> None:
+    """When the moving box's plan fails the dense check after every repair, the same start
+    is solved again with a fresh SLSQP call per box, and the plan says so."""
+    import planners.problem.solve as solve
+
+    def broken(fun, prob, cons, x0, bounds, layout, max_iter):
+        x = np.array(x0, dtype=float)
+        x[: layout.n_q] = np.tile(x[:3], layout.n + 1)  # no motion: fails K_bf
+        return x, 1, True, "broken on purpose"
+
+    monkeypatch.setitem(solve.BOXES, "moving", broken)
+    req, _, _ = _time_case()
+    res = plan(req)
+    assert res.status == "success", res.message
+    assert res.extra["second_box"] == "restart" and res.extra["second_box_starts"] == 1
+    assert "restart-box trust region" in res.message
+
+
+def test_box_names_are_checked() -> None:
+    from planners.problem.solve import BOXES, optimise
+
+    req, setting, layout = _time_case()
+    x0 = initial_guess(setting, layout, np.random.default_rng(0), 2.0)
+    assert set(BOXES) == {"restart", "moving"}
+    with pytest.raises(ValueError, match="box='round'"):
+        optimise(req, setting, layout, x0, req.per_segment, box="round")

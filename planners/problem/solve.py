@@ -51,15 +51,15 @@ def optimise(
     objective: str | None = None,
     trust: bool = True,
     extra: tuple[np.ndarray, np.ndarray] | None = None,
+    box: str | None = None,
 ) -> tuple[np.ndarray, int, bool, str]:
     """Run SLSQP from ``x0``; returns ``(x, iterations, converged, message)``.
 
     ``objective=None`` uses the request's objective; ``"none"`` is a pure feasibility
     problem (stage 1 of the two-stage baseline). ``fixed_dt`` freezes the intervals.
-    ``trust`` runs SLSQP inside a box trust region (robust; default): the moving box of
-    :mod:`~planners.problem.moving_box` where the objective asks for it
-    (:attr:`~planners.objectives.Objective.moving_box`), else a fresh SLSQP call per box
-    (:func:`_trust_region`; feasibility problems always). ``extra``: samples
+    ``trust`` runs SLSQP inside a box trust region (robust; default): ``box`` names it in
+    :data:`BOXES` (default: the objective's :attr:`~planners.objectives.Objective.box`;
+    ``"restart"`` for feasibility problems). ``extra``: samples
     ``(seg, tau)`` added to the ``per_segment`` ones (:mod:`planners.problem.refine`).
     """
     prob = Problem(layout, setting, per_segment, extra=extra)
@@ -95,15 +95,22 @@ def optimise(
             res = _slsqp(fun, x0, bounds, cons, req.max_iter)
             return np.asarray(res.x, dtype=float), int(res.nit), bool(res.success), str(res.message)
         return _slsqp_log_dt(fun, cons, x0, bounds, layout, req.max_iter)
-    if name in OBJECTIVES and OBJECTIVES[name].moving_box:
-        def rows(x):
-            c, j = prob.inequalities(x)
-            if len(cons) == 1:
-                return c, j
-            return (np.concatenate([*(con["fun"](x) for con in cons[1:]), c]),
-                    np.concatenate([*(con["jac"](x) for con in cons[1:]), j]))
-        return moving_box(fun, rows, len(cons) - 1, x0, bounds, layout.n_q, req.max_iter)
-    return _trust_region(fun, prob, cons, x0, bounds, layout, req.max_iter)
+    box = box or (OBJECTIVES[name].box if name in OBJECTIVES else "restart")
+    if box not in BOXES:
+        raise ValueError(f"box={box!r} is not a trust region; choose one of {sorted(BOXES)}")
+    return BOXES[box](fun, prob, cons, x0, bounds, layout, req.max_iter)
+
+
+def _moving_box(fun, prob, cons, x0, bounds, layout, max_iter):
+    """:func:`~planners.problem.moving_box.moving_box` on the stacked rows (equality rows
+    first, as the kernel wants them)."""
+    def rows(x):
+        c, j = prob.inequalities(x)
+        if len(cons) == 1:
+            return c, j
+        return (np.concatenate([*(con["fun"](x) for con in cons[1:]), c]),
+                np.concatenate([*(con["jac"](x) for con in cons[1:]), j]))
+    return moving_box(fun, rows, len(cons) - 1, x0, bounds, layout.n_q, max_iter)
 
 
 def _slsqp_log_dt(fun, cons, x0, bounds, layout: Layout, maxiter: int):
@@ -205,3 +212,9 @@ def _trust_region(fun, prob, cons, x0, bounds, layout, max_iter):
     if vx <= 1e-6 and not converged:
         converged, msg = True, msg + " at a feasible point"
     return x, iters, converged and vx <= 1e-6, msg
+
+
+BOXES = {"restart": _trust_region, "moving": _moving_box}
+"""Trust-region name -> solver ``(fun, prob, cons, x0, bounds, layout, max_iter) -> (x,
+iterations, converged, message)``: a fresh SLSQP call per box, or SLSQP's kernel in a box
+that moves between iterations (:mod:`~planners.problem.moving_box`)."""

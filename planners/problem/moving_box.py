@@ -13,10 +13,11 @@ or more trial points, a sign that the linearisation no longer describes the prob
 rules' direction rows, rule 5's surface mask). SLSQP's merit function lets iterates leave
 the feasible set; an infeasible segment end is followed by a *restoration* segment (the
 same kernel on the constraints alone, from that point). The solve returns the best
-feasible iterate of all segments and stops once a segment improves it by less than
-:attr:`MovingBox.stall_rtol` (relative), or when a segment converges from a feasible point.
-A segment that ends infeasible and cannot be restored is repeated from the best feasible
-iterate with a smaller first box (:attr:`MovingBox.retreat`).
+feasible iterate of all segments; the solve stops when a segment converges from a feasible
+point, or once two segments in a row improve the best feasible objective by less than
+:attr:`MovingBox.stall_rtol` (relative; the second one starts with a smaller box,
+:attr:`MovingBox.retreat`). A segment that ends infeasible and cannot be restored goes
+back to the best feasible iterate.
 
 Box (the decision vector's first ``n_add`` entries additive, the rest positive and
 multiplicative): ``x_i +- r`` for the waypoints (rad), ``x_i x/÷ (1 + r)`` for the
@@ -68,8 +69,8 @@ class MovingBox:
     restore_iter: int = 30
     """Iterations of one restoration segment."""
     retreat: float = 0.3
-    """Factor on the next segment's first radius after a segment that ended infeasible and
-    could not be restored (it restarts from the best feasible iterate)."""
+    """Factor on the next segment's first radius after a segment that did not improve the
+    best feasible objective by :attr:`stall_rtol` (two such segments in a row end the solve)."""
     feasible: float = 1e-6
     """Largest constraint violation of a feasible iterate."""
     acc: float = 1e-7
@@ -202,7 +203,7 @@ def moving_box(fun: Objective, rows: Rows, meq: int, x0: np.ndarray, bounds: np.
     if _violation(np.asarray(c0), meq) <= opts.feasible:
         best.offer(x, fun(x)[0])
     iterations, last, msg = 0, best.f, "segments exhausted"
-    radius, lost, segments = opts.radius, 0, 0
+    radius, strikes, segments = opts.radius, 0, 0
     while segments < opts.max_segments:
         if iterations >= max_iter:
             msg = "iteration limit"
@@ -210,8 +211,8 @@ def moving_box(fun: Objective, rows: Rows, meq: int, x0: np.ndarray, bounds: np.
         seg = kernel_segment(fun, rows, meq, x, bounds, n_add, max_iter - iterations, opts, best,
                              radius=radius)
         iterations += max(seg.iterations, 1)
-        x = seg.x
         segments += 1
+        x = seg.x
         if seg.violation > opts.feasible:
             rest = kernel_segment(fun, rows, meq, x, bounds, n_add,
                                   max(1, min(opts.restore_iter, max_iter - iterations)), opts,
@@ -220,22 +221,21 @@ def moving_box(fun: Objective, rows: Rows, meq: int, x0: np.ndarray, bounds: np.
             if rest.violation <= opts.feasible:
                 x = rest.x
                 best.offer(x, fun(x)[0])
-            else:
-                # lost: go back to the best feasible iterate with a smaller first box
+            else:  # lost: go back to the best feasible iterate
                 x = best.x if best.x is not None else rest.x
-                radius *= opts.retreat
-                lost = 0 if _improved(last, best.f, opts) else lost + 1
-                last = best.f
-                if radius < opts.radius_min or lost >= 2:
-                    msg = "two segments in a row lost feasibility without improving"
-                    break
-                continue
         elif seg.mode == 0 and not seg.stalled:
             msg = "converged"
             break
-        if best.x is not None and not _improved(last, best.f, opts):
-            msg = "converged: a segment improved the objective by less than stall_rtol"
-            break
+        if _improved(last, best.f, opts):
+            strikes, radius = 0, opts.radius
+        else:
+            # no progress: once more with a smaller first box, then stop
+            strikes += 1
+            radius *= opts.retreat
+            if strikes >= 2 or radius < opts.radius_min:
+                msg = ("converged: two segments in a row improved the objective by less than "
+                       "stall_rtol")
+                break
         last = best.f
     if best.x is None:
         return x, iterations, False, f"no feasible iterate ({msg})"

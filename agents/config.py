@@ -168,7 +168,11 @@ class ExpertConfig:
     heading is extrapolated back from the plan's initial heading rate, so the entry
     line joins the plan without a jump in the joint velocities (``False``: the plan's
     first heading, a jump of ~0.2-0.3 in the wrist action a cloned policy blurs into a
-    rule-4 turn).
+    rule-4 turn). ``box``: the planner's SLSQP trust region (:data:`planners.request.BOXES`;
+    ``None``: the objective's own). The expert keeps the restart boxes: with the moving box's
+    time-optimal plans the same expert and procedure ran 11x the rule cost per cycle in the
+    trench (0.27 against 0.025, 30 terrains, 2026-12-21) and 4x on 10 flat `UR5Dig-v0` tasks,
+    with the same dense-check margins (docs/results/planner_moving_box/README.md).
     """
 
     kbf_margin: float = 0.22
@@ -192,6 +196,7 @@ class ExpertConfig:
     push_margin: float = 0.1
     exit_heading_margin_deg: float = 0.0
     smooth_entry: bool = True
+    box: str | None = "restart"
 
     def __post_init__(self) -> None:
         for name in ("speed_frac", "lift_frac"):
@@ -202,6 +207,10 @@ class ExpertConfig:
         interval("expert.push_margin", self.push_margin, 0.0, 0.5, hi_open=True)
         interval("expert.exit_heading_margin_deg", self.exit_heading_margin_deg, 0.0, 30.0,
                  hi_open=True)
+        from planners.request import BOXES
+
+        if self.box is not None and self.box not in BOXES:
+            raise ValueError(f"expert.box={self.box!r} is invalid: allowed {', '.join(BOXES)} or null")
 
     def plan_rules(self, rules):
         """The rules the expert plans with: ``rules`` with rule 5 tightened by

@@ -122,6 +122,7 @@ class PlannerExpert:
             seed=int(seed),
             robot=self.robot,
             rules=self.cfg.plan_rules(self.env.rules),
+            box=c.box,
         )
         t0 = time.perf_counter()
         try:

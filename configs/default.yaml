@@ -43,6 +43,7 @@ expert:
   push_margin: 0.1
   exit_heading_margin_deg: 0.0
   smooth_entry: true
+  box: restart            # SLSQP trust region of the expert's plans (moving | restart)
 demos:
   episodes: 400
   workers: 2

@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     plan.add_argument("--seed", type=int, default=0)
     plan.add_argument("--solver", default="slsqp",
                       help="one-stage NLP backend: slsqp (default) | ipopt (CasADi, experimental)")
+    plan.add_argument("--box", default=None,
+                      help="SLSQP trust region: moving | restart (default: the objective's own, "
+                           "moving for time)")
     plan.add_argument("--waypoints", type=int, default=None, help="number of segments n")
     plan.add_argument("--starts", type=int, default=None, help="maximum multi-starts")
     plan.add_argument("--threads", default=None,
@@ -83,6 +86,8 @@ def run_plan(args: argparse.Namespace) -> int:
         kw["n_segments"] = args.waypoints
     if args.starts is not None:
         kw["n_starts"] = args.starts
+    if args.box is not None:
+        kw["box"] = args.box
     req = PlanRequest.from_spec(
         args.terrain, start_x=args.start_x, kbf=args.kbf, objective=args.objective,
         vmax=args.vmax, finish_time=args.finish_time, seed=args.seed, solver=args.solver, **kw,

@@ -103,7 +103,8 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
     layout = Layout(req.n_segments)
     checker = check_setting(setting, req)
     # feasibility first (a few iterations), then the objective from that feasible point
-    xf, it0, _, _ = optimise(req, setting, layout, x0, req.per_segment, objective="none", **kw)
+    feas_kw = {k: v for k, v in kw.items() if k != "box"}  # restart boxes: a few iterations
+    xf, it0, _, _ = optimise(req, setting, layout, x0, req.per_segment, objective="none", **feas_kw)
     name = req.objective if kw.get("objective") is None else kw["objective"]
     spec = OBJECTIVES[name]
     free_time = req.finish_time is None and not kw.get("fixed_dt")
@@ -161,7 +162,7 @@ def attempt(req: PlanRequest, setting: Setting, x0: np.ndarray, warm: bool = Fal
     if retimed is not None:
         msg += f"; retimed x{retimed:.4f} to the dense joint-rate limits"
     out = Attempt(x, f, it, ok, chk, msg, fallback, retimed)
-    if not chk.ok and kw.get("box") is None and spec.box != "restart":
+    if not chk.ok and (kw.get("box") or spec.box) == "moving":
         # the moving box's result fails the dense check after every repair: solve again from
         # the same start with a fresh SLSQP call per box (a second local solver, recorded)
         again = attempt(req, setting, x0, warm=warm, **{**kw, "box": "restart"})
@@ -329,14 +330,16 @@ def plan(req: PlanRequest, warm: bool = False) -> PlanResult:
         except ValueError as err:
             errors.append(str(err))
             continue
+        box = {} if req.box is None else {"box": req.box}
         attempts.append(attempt_ipopt(req, setting, x0) if ipopt
-                        else attempt(req, setting, x0, warm=warm))
+                        else attempt(req, setting, x0, warm=warm, **box))
         if sum(a.check.ok for a in attempts) >= req.min_feasible:
             break
     total_it = sum(a.iterations for a in attempts)
     feasible = [a for a in attempts if a.check.ok]
     elapsed = time.perf_counter() - t0
     extra = {"starts": len(attempts), "feasible_starts": len(feasible), "solver": req.solver,
+             "box": None if ipopt else (req.box or OBJECTIVES[req.objective].box),
              "dt_init": dt_init, "warm_start": OBJECTIVES[req.objective].warm_start if warm else None,
              "fallback_starts": sum(a.fallback for a in attempts), "fallback": False,
              "retimed_starts": sum(a.retimed is not None for a in attempts),

@@ -10,6 +10,9 @@ from excav_gym.terrain import Heightmap, parse_spec
 
 SOLVERS = ("slsqp", "ipopt")
 """NLP backends of the one-stage method: SciPy SLSQP (default) or IPOPT through CasADi."""
+BOXES = ("restart", "moving")
+"""Trust regions of the SLSQP backend (:data:`planners.problem.solve.BOXES` holds them):
+a fresh SLSQP call per box, or one kernel run in a box that moves between iterations."""
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,8 @@ class PlanRequest:
     optimizer samples per segment; ``dt_init``: initial intervals (s) or ``None`` for
     automatic; ``n_starts``: maximum multi-starts; ``min_feasible``: stop after this many
     feasible results; ``seed``: multi-start seed. ``solver``: one of :data:`SOLVERS`.
+    ``box``: the SLSQP trust region, one of :data:`BOXES`, or ``None`` for the objective's
+    own (:attr:`planners.objectives.Objective.box`: ``"moving"`` for time).
     """
 
     terrain: Heightmap
@@ -47,10 +52,13 @@ class PlanRequest:
     rules: RuleConfig = field(default_factory=RuleConfig)
     n_slices: int = 5
     solver: str = "slsqp"
+    box: str | None = None
 
     def __post_init__(self) -> None:
         if self.solver not in SOLVERS:
             raise ValueError(f"solver={self.solver!r} is unknown; allowed: {', '.join(SOLVERS)}")
+        if self.box is not None and self.box not in BOXES:
+            raise ValueError(f"box={self.box!r} is unknown; allowed: {', '.join(BOXES)} (or none)")
         lo, hi = self.kbf
         if not (math.isfinite(lo) and math.isfinite(hi)) or lo <= 0 or lo > hi:
             raise ValueError(f"kbf=({lo}, {hi}) is invalid: need 0 < lo <= hi")

@@ -193,3 +193,31 @@ def test_box_names_are_checked() -> None:
     assert set(BOXES) == {"restart", "moving"}
     with pytest.raises(ValueError, match="box='round'"):
         optimise(req, setting, layout, x0, req.per_segment, box="round")
+
+
+def test_request_box_is_validated_and_recorded() -> None:
+    """``PlanRequest.box`` picks the trust region (its names are the solver registry's), a
+    bad name is a one-line error, and the plan records which one it used."""
+    from planners.problem.solve import BOXES
+    from planners.request import BOXES as NAMES
+
+    assert set(NAMES) == set(BOXES)
+    with pytest.raises(ValueError, match="box='round' is unknown"):
+        PlanRequest.from_spec("flat:0", start_x=0.6, kbf=(1.0, 1.25), box="round")
+    req = PlanRequest.from_spec("flat:0", start_x=0.6, kbf=(1.0, 1.25), objective="time",
+                                seed=0, vmax=0.3, n_starts=1, box="restart")
+    res = plan(req)
+    assert res.status == "success" and res.extra["box"] == "restart"
+    assert res.extra["second_box_starts"] == 0
+    req2 = dataclasses.replace(req, box=None)
+    assert plan(req2).extra["box"] == "moving"
+
+
+def test_expert_plans_with_restart_boxes_by_default() -> None:
+    """The planner expert keeps the restart-box trust region (measured: its time plans on the
+    moving box execute with several times the rule cost), and rejects unknown names."""
+    from agents.config import ExpertConfig
+
+    assert ExpertConfig().box == "restart"
+    with pytest.raises(ValueError, match="expert.box='round'"):
+        ExpertConfig(box="round")

@@ -170,9 +170,10 @@ class ExpertConfig:
     first heading, a jump of ~0.2-0.3 in the wrist action a cloned policy blurs into a
     rule-4 turn). ``box``: the planner's SLSQP trust region (:data:`planners.request.BOXES`;
     ``None``: the objective's own). The expert keeps the restart boxes: with the moving box's
-    time-optimal plans the same expert and procedure ran 11x the rule cost per cycle in the
-    trench (0.27 against 0.025, 30 terrains, 2026-12-21) and 4x on 10 flat `UR5Dig-v0` tasks,
-    with the same dense-check margins (docs/results/planner_moving_box/README.md).
+    time-optimal plans the same expert and procedure ran 10x / 2.3x the rule cost per cycle
+    in the trench (train / held-out, 30 terrains each, 2026-12-21) and 4x on 10 flat
+    `UR5Dig-v0` tasks, with the same dense-check margins
+    (docs/results/planner_moving_box/README.md).
     """
 
     kbf_margin: float = 0.22

@@ -44,11 +44,6 @@ Objective = Callable[[np.ndarray], tuple[float, np.ndarray]]
 Rows = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 """``x -> (c [m], dc/dx [m, n])``: equality rows first (``c = 0``), then ``c >= 0``."""
 
-EXIT = {0: "converged", 4: "inconsistent linearisation", 8: "positive directional derivative",
-        9: "iteration limit"}
-"""The kernel's exit modes this module reports by name."""
-
-
 @dataclass(frozen=True)
 class MovingBox:
     """Knobs of :func:`moving_box` (radii in rad on waypoints; intervals by ``1 + r``)."""

@@ -7,7 +7,8 @@ segment, so both backends solve the same problem. Here every sampled quantity is
 expression: the spline's coefficients solve the (dt-dependent) interpolation system, the
 planar forward kinematics, the eight rule margins (a mirror of :mod:`excav_gym.rules`,
 tested against it to 1e-12), the swept volume over a bilinear CasADi interpolant of the
-terrain, the joint limits per sample and the clearance of the arm's points. IPOPT gets
+terrain, the joint limits per sample, the clearance of the arm's points and the tip's
+depth between the ends (:class:`planners.problem.constraints.InSoil`). IPOPT gets
 exact first derivatives from algorithmic differentiation; the Hessian of the Lagrangian
 is either exact (AD) or a limited-memory approximation.
 
@@ -248,6 +249,7 @@ class Key:
     n_slices: int
     start_tol: float
     limit_margin: float
+    soil_margin: float
     hessian: str
     max_iter: int
     options: tuple[tuple[str, object], ...] = ()
@@ -396,6 +398,8 @@ class CasadiNLP:
         for pt, pp in zip(arm.points, pts, strict=True):  # each point on its own link's plane
             zz = height(pp[:, 0], arm.point_offset(pt) - offset)
             add(10.0 * (pp[:, 1] - zz - pt.radius), 0.0, np.inf)
+        # the tip below the surface between the ends (constraints.InSoil), in cm
+        add(100.0 * (z[1 : m - 1] - tip[1 : m - 1, 1] - key.soil_margin), 0.0, np.inf)
         if key.fixed_time:
             add(ca.sum1(dt) - finish, 0.0, 0.0)
         if key.objective == "length":
@@ -429,7 +433,8 @@ class CasadiNLP:
                           finish_time: float | None = None) -> list[np.ndarray]:
         """The constraint values at ``x``, one array per group in build order: the rules
         (sorted by name), K_bf, entry, velocity, acceleration, one clearance group per arm
-        point (optimizer units), then the finish time if fixed."""
+        point, the tip depth between the ends (optimizer units), then the finish time if
+        fixed."""
         g = np.asarray(self.g_fn(x, self.parameters(setting, finish_time)), float).ravel()
         return np.split(g, np.cumsum(self._group_sizes)[:-1])
 
@@ -488,7 +493,7 @@ def nlp_for(
         grid=(t.nx, t.ny, t.origin[0], t.origin[1], t.resolution),
         bucket_width=setting.bucket_width, bucket_volume=setting.bucket_volume,
         n_slices=setting.n_slices, start_tol=setting.start_tol,
-        limit_margin=setting.limit_margin, hessian=hessian, max_iter=max_iter,
+        limit_margin=setting.limit_margin, soil_margin=setting.soil_margin, hessian=hessian, max_iter=max_iter,
         options=tuple(sorted((options or {}).items())),
     )
     return _compiled(key)

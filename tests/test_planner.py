@@ -142,10 +142,41 @@ def test_objective_gradient_matches_finite_differences(objective, spec, start_x,
 # ------------------------------------------------------------------ constraint objects
 def test_constraints_are_the_dense_checks_keys_in_order():
     names = [c.name for c in CONSTRAINTS]
-    assert names == [*RULES, "kbf", "start", "velocity", "acceleration", "positions", "clearance"]
+    assert names == [*RULES, "kbf", "start", "velocity", "acceleration", "positions", "clearance",
+                     "in_soil"]
     assert [c.name for c in CONSTRAINTS if not c.in_optimizer] == ["positions"]  # variable bounds
     assert {c.name: c.tol for c in CONSTRAINTS if c.tol != RULE_TOL} == {
         "velocity": LIMIT_RTOL, "acceleration": LIMIT_RTOL}
+
+
+def test_in_soil_fails_a_path_that_leaves_the_soil_between_its_ends():
+    """A dig that comes out early and flies back to an end on the surface passes every
+    rule's place (rules 5-7 only look below the surface and at the ends), but not
+    ``in_soil``; the ends themselves may sit on either side of the surface (rule 1)."""
+    from types import SimpleNamespace
+
+    from planners.problem.constraints import InSoil
+
+    req, setting, _, _ = _setup("flat:0", 0.6, 0)
+    chk = check_setting(setting, req)
+    r = np.linspace(0.6, 0.4, 21)
+    z = -0.03 * np.sin(np.linspace(0.0, np.pi, 21))  # a concave dig, ends on z = 0
+    z[0], z[-1] = 0.001, 0.001  # both ends 1 mm above the surface: rule 1 allows it
+    c = InSoil()
+
+    def samples(zz):
+        p = np.stack([r, zz], axis=1)
+        dig = path_samples(p, np.tile([0.0, -1.0], (21, 1)), np.zeros(21), np.zeros(21))
+        return SimpleNamespace(dig=dig, tip=(p, None), jac=False)
+
+    assert c.violation(samples(z), chk) == 0.0
+    assert c.violation(samples(z), setting) == 0.0  # the optimizer's margin holds too
+    out = z.copy()
+    out[14:19] = 0.004  # out of the soil 4 mm, back down to the end
+    assert c.violation(samples(out), chk) == pytest.approx(0.004)
+    m = c.sample_margins(samples(out), chk)
+    assert m.shape == (21,) and np.isinf(m[[0, -1]]).all()
+    np.testing.assert_array_equal(np.flatnonzero(m < 0), np.arange(14, 19))
 
 
 def test_check_setting_removes_every_optimizer_margin():
@@ -191,7 +222,7 @@ def test_one_margin_function_serves_optimizer_and_dense_check(spec, start_x, see
     checker = check_setting(setting, req)
     ev = Problem(layout, checker, 5).evaluate(x)
     dense = DenseSamples(checker, ev.q, ev.joints(1)[0], ev.joints(2)[0])
-    scale = {"start": 100.0, "clearance": 10.0}
+    scale = {"start": 100.0, "clearance": 10.0, "in_soil": 100.0}
     for c in CONSTRAINTS:
         a, b = c.margins(ev, checker), c.margins(dense, checker)
         np.testing.assert_allclose(a.value, b.value, rtol=1e-9, atol=1e-12, err_msg=c.name)
@@ -246,6 +277,8 @@ def assert_valid_plan(req: PlanRequest, res: PlanResult) -> None:
     # the tip goes below the surface in between (it digs)
     depth = req.terrain.height(tip[:, 0], tip[:, 1]) - tip[:, 2]
     assert depth.max() > 0.01
+    # and stays below it from one end to the other (one dig, no early exit)
+    assert depth[1:-1].min() >= -1e-6, depth[1:-1].min()
     # joint velocity cap on dense samples of the trajectory itself
     t = np.linspace(0.0, res.duration, 1001)
     q, qd, _ = res.sample(t)

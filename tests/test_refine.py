@@ -48,7 +48,7 @@ def test_sample_margins_hold_each_located_constraints_worst_margin(seed: int) ->
         located += 1
         assert m.shape == t.shape, c.name
         assert c.violation(s, chk) == pytest.approx(max(0.0, -float(np.min(m))), abs=1e-15)
-    assert located == 6  # rules 4, 5, 8, velocity, acceleration, clearance
+    assert located == 7  # rules 4, 5, 8, velocity, acceleration, clearance, in_soil
 
 
 def test_violating_samples_are_where_the_dense_check_fails() -> None:

@@ -304,6 +304,43 @@ class Clearance(Constraint):
         return ks_min_blocks(gap, jac, np.array([0]))
 
 
+class InSoil(Constraint):
+    """The tip below the surface between the two ends: ``c = depth - soil_margin`` for
+    every sample but the first and the last (m; scaled: cm). The optimizer's
+    ``soil_margin`` (:data:`~planners.problem.setting.OPT_SOIL_MARGIN`) is deeper than the
+    environments' "in the soil" depth (``RuleConfig.below_surface_eps``); the dense check
+    asks for ``depth >= 0`` (samples next to a rest-to-rest end lie within 0.1 mm of it).
+
+    The paper's rules 1-4 are meant to keep the path under the surface ("roughly
+    concave"), but they do not force it: a path may leave the soil early and skim or fly
+    back to its end point on the surface, where rules 5-7 no longer see it. Executed, that
+    is an early exit (rule 3 and 7 judged there) and a second entry (rules 2, 5, 6). The
+    optimizer's row: one smooth minimum over the interior samples.
+    """
+
+    name = "in_soil"
+    unit = 0.01
+    """Optimizer unit (m)."""
+
+    def margins(self, s: Samples, setting: Setting, scaled: bool = False) -> Margins:
+        u = self.unit if scaled else 1.0
+        dig = s.dig
+        c = (dig.depth[1:-1] - setting.soil_margin) / u
+        p_x = s.tip[1]
+        if p_x is None:
+            return Margins(c)
+        jac = (dig.surface_slope[1:-1, None] * p_x[1:-1, 0] - p_x[1:-1, 1]) / u
+        return Margins(c, jac)
+
+    def rows(self, s: Samples, setting: Setting) -> tuple[np.ndarray, np.ndarray]:
+        m = self.margins(s, setting, scaled=True)
+        return ks_min(m.value, m.jac)
+
+    def sample_margins(self, s: Samples, setting: Setting) -> np.ndarray | None:
+        c = self.margins(s, setting).value
+        return np.concatenate([[np.inf], c, [np.inf]])
+
+
 CONSTRAINTS: tuple[Constraint, ...] = (
     *(Rule(name) for name in RULES),
     FillFactor(),
@@ -312,6 +349,7 @@ CONSTRAINTS: tuple[Constraint, ...] = (
     JointRate("acceleration", 2),
     JointPositions(),
     Clearance(),
+    InSoil(),
 )
 """Every constraint, in the order of the optimizer's rows and the dense check's keys."""
 

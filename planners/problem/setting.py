@@ -31,6 +31,9 @@ OPT_PUSH_MARGIN = 0.02
 """Rule 5 on the optimizer's samples demands ``t . n_int(h) >= 0.02`` below the surface."""
 KBF_MARGIN = 0.02
 """The optimizer's fill-factor band is shrunk by this fraction of its width at each end."""
+OPT_SOIL_MARGIN = 2.5e-4
+"""The optimizer keeps the tip at least this deep (m; the environments' in-the-soil depth
+is 1e-4) between the ends of the dig (:class:`~planners.problem.constraints.InSoil`)."""
 LIMIT_MARGIN = 0.97
 """The optimizer's joint velocity and acceleration caps are this fraction of the limits."""
 
@@ -52,6 +55,7 @@ class Setting:
     (:data:`excav_gym.rules.WEIGHTED_RULES`). ``kbf_bias``: added to the optimizer's K_bf
     before its band is applied: the dense check's K_bf minus the optimizer's at a solution
     that failed the check on K_bf (:func:`planners.one_stage.refine`; 0 otherwise).
+    ``soil_margin`` (m): extra depth the interior samples keep below the surface.
     """
 
     arm: PlanarArm
@@ -74,6 +78,7 @@ class Setting:
     end_taus: tuple[float, ...] = (0.02,)
     weighted_rules: bool = False
     kbf_bias: float = 0.0
+    soil_margin: float = 0.0
 
     @property
     def swing(self) -> float:
@@ -133,6 +138,7 @@ def make_setting(req: PlanRequest) -> Setting:
         aggregate_limits=OBJECTIVES[req.objective].aggregate_limits,
         end_taus=OBJECTIVES[req.objective].end_taus,
         weighted_rules=OBJECTIVES[req.objective].weighted_rules or req.finish_time is not None,
+        soil_margin=OPT_SOIL_MARGIN,
     )
 
 
@@ -140,4 +146,4 @@ def check_setting(setting: Setting, req: PlanRequest) -> Setting:
     """The same setting without the optimizer's margins: the request's own rules, the
     full fill-factor band and the full joint caps (what the dense check judges)."""
     return dataclasses.replace(setting, rules=req.rules, kbf_margin=0.0, limit_margin=1.0,
-                               kbf_bias=0.0)
+                               kbf_bias=0.0, soil_margin=0.0)

@@ -315,7 +315,12 @@ class InSoil(Constraint):
     concave"), but they do not force it: a path may leave the soil early and skim or fly
     back to its end point on the surface, where rules 5-7 no longer see it. Executed, that
     is an early exit (rule 3 and 7 judged there) and a second entry (rules 2, 5, 6). The
-    optimizer's row: one smooth minimum over the interior samples.
+    optimizer's row: one smooth minimum over the interior samples. A rest-to-rest spline
+    creeps into its end, so the end itself lies at or below the surface (within rule 1's
+    band). Tried and dropped: letting the floor rise to rule 1's band over the last 5 mm
+    of path. The plans then crept the last few millimetres above the surface for ~20 %
+    of their duration while the bucket turned up, and the expert's executed rule-7 cost
+    came back (0.11 per episode against 0.00 on 10 flat tasks).
     """
 
     name = "in_soil"

@@ -169,11 +169,13 @@ class ExpertConfig:
     line joins the plan without a jump in the joint velocities (``False``: the plan's
     first heading, a jump of ~0.2-0.3 in the wrist action a cloned policy blurs into a
     rule-4 turn). ``box``: the planner's SLSQP trust region (:data:`planners.request.BOXES`;
-    ``None``: the objective's own). The expert keeps the restart boxes: with the moving box's
-    time-optimal plans the same expert and procedure ran 10x / 2.3x the rule cost per cycle
-    in the trench (train / held-out, 30 terrains each, 2026-12-21) and 4x on 10 flat
-    `UR5Dig-v0` tasks, with the same dense-check margins
-    (docs/results/planner_moving_box/README.md).
+    ``None``: the objective's own). The expert keeps the restart boxes. On 10 flat
+    `UR5Dig-v0` tasks the moving box's time plans executed with 5x the rule cost
+    (docs/results/planner_moving_box/README.md). Most of that was plans leaving the soil
+    early, which the ``in_soil`` constraint removed: now 0.044 against 0.014 per episode.
+    But in the trench (30 training terrains, 2026-12-22) the procedure on the moving box
+    still lost: 23/30 against 29/30, 4.87 against 2.83 cycles, 57 against 16 requests
+    without a dig, 24 against 5 arm contacts (docs/results/planner_in_soil/README.md).
     """
 
     kbf_margin: float = 0.22

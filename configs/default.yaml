@@ -43,7 +43,7 @@ expert:
   push_margin: 0.1
   exit_heading_margin_deg: 0.0
   smooth_entry: true
-  box: restart            # SLSQP trust region of the expert's plans (moving | restart)
+  box: restart            # SLSQP trust region of the expert's plans (moving | restart; restart: fewer failed digs in the trench)
 demos:
   episodes: 400
   workers: 2

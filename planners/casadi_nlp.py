@@ -493,7 +493,8 @@ def nlp_for(
         grid=(t.nx, t.ny, t.origin[0], t.origin[1], t.resolution),
         bucket_width=setting.bucket_width, bucket_volume=setting.bucket_volume,
         n_slices=setting.n_slices, start_tol=setting.start_tol,
-        limit_margin=setting.limit_margin, soil_margin=setting.soil_margin, hessian=hessian, max_iter=max_iter,
+        limit_margin=setting.limit_margin, soil_margin=setting.soil_margin, hessian=hessian,
+        max_iter=max_iter,
         options=tuple(sorted((options or {}).items())),
     )
     return _compiled(key)

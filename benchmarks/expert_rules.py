@@ -87,7 +87,8 @@ def main(argv: list[str] | None = None) -> int:
         print(f"| {r['box']} | {r['success']}/{a.episodes} | {r['mean_cost']:.3f} | {cells} |")
     if a.out is not None:
         a.out.parent.mkdir(parents=True, exist_ok=True)
-        doc = {"command": " ".join(["python", "benchmarks/expert_rules.py", *(argv or sys.argv[1:])]),
+        args = argv if argv is not None else sys.argv[1:]
+        doc = {"command": " ".join(["python", "benchmarks/expert_rules.py", *args]),
                "objective": a.objective, "terrain": a.terrain, "runs": runs}
         a.out.write_text(json.dumps(doc, indent=1))
         print(f"\nwrote {a.out}")

@@ -18,6 +18,9 @@ dt vmax``) on the pair (now, next):
 * ``stay``: when the step would take the tip out of the soil with a translation outside
   rule 3's cone about the vertical (sideways or down: the surface falls away under the
   tip, as at a trench's wall), ``z1 - H(r1) <= -(eps + margin)`` instead;
+* ``out``: once the tip has been in the soil and left it, a step that would take it back
+  in keeps it out instead, ``H(r1) - z1 <= eps - margin`` (a second entry is charged
+  rules 2, 5 and 6 again; the dig has one entry);
 * rules 3 and 7 on a step that leaves the soil (optional rows, ``rules=``; off by
   default: measured, they raised the rule-4/5 cost on every terrain kind),
 
@@ -51,15 +54,16 @@ from excav_gym.envs.surface import Surface
 from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 
-SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay", "fill")
+SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay", "fill", "out")
 """The rows the shield can keep: rules 3 and 7 on a step that leaves the soil, rules 4, 5
 and 8 in the soil, and ``stay``: a step that would leave the soil sideways or downwards
 (its translation outside rule 3's cone taken about the vertical: the surface falls away
-under the tip, as over a trench's wall) keeps the tip in instead."""
+under the tip, as over a trench's wall) keeps the tip in instead; ``out``: a tip that has
+left the soil after digging is kept out (no second entry)."""
 DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay")
 """The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
 every terrain kind; docs/results/issue16.md)."""
-DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8")
+DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8", "out")
 """Rows given up, in this order, when no action keeps them all (rule 5 is kept last)."""
 
 
@@ -154,7 +158,8 @@ class Shield:
         self.u = u
         self.cfg = u.rules
         self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
-                        "rule8": 0.0, "stay": 0.002, "fill": 0.002, **(margins or {})}
+                        "rule8": 0.0, "stay": 0.002, "fill": 0.002, "out": 0.0005,
+                        **(margins or {})}
         self.fill_margin = 0.02  # K_bf: "fill" holds the tip in below band lo + this
         self.passes, self.tol = 4, 1e-3
         self.relax, self.accumulate = relax, accumulate
@@ -163,12 +168,14 @@ class Shield:
         self.eps = float(self.cfg.below_surface_eps)
         self.min_speed = float(u.cfg.min_speed) if hasattr(u, "cfg") else 1e-3
         self.last_t: tuple[float, float] | None = None
+        self.dug = False  # the tip has been in the soil this episode (for ``out``)
         self._ref, self._query = None, None
         self.stats = {"decisions": 0, "active": 0, "changed": 0, "infeasible": 0,
                       "time_s": 0.0, "max_s": 0.0}
 
     def reset(self) -> None:
         self.last_t = None
+        self.dug = False
 
     def _tip_jacobian(self, q: np.ndarray) -> np.ndarray:
         """In-plane tip Jacobian ``d(r, z)/dq`` [2, 4] (the swing column is zero)."""
@@ -216,9 +223,15 @@ class Shield:
                 "kbf": float(o.kbf), "lo": float(o.target[0])}
 
     def _active(self, x: dict) -> tuple[str, ...]:
+        near_in = (self.dug and not x["in0"] and "out" in self.rules
+                   and x["zs1"] - x["p1"][1] > self.eps - self.margins["out"])
+        if near_in and not x["in1"]:
+            return ("out",)  # out, and a step that comes within the margin of going back in
         if not (x["in0"] or x["in1"]):
             return ()
         names = ["rule8"]
+        if near_in:
+            names.append("out")  # a second entry: keep the tip out
         if x["in0"] and not x["in1"]:  # the step exits: rules 3 and 7 on the next sample
             names.append("rule7")
             if x["fast1"]:
@@ -252,6 +265,9 @@ class Shield:
                 continue
             if name in ("stay", "fill"):  # g = z1 - H(r1) + eps (gradient on the tip: rows())
                 out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
+                continue
+            if name == "out":  # g = H(r1) - z1 - eps (gradient on the tip: rows())
+                out.append((x["zs1"] - x["p1"][1] - self.eps, (0.0, 0.0), (0.0, 0.0)))
                 continue
             tr, tz = x["t1"]
             n = math.hypot(tr, tz)
@@ -293,6 +309,9 @@ class Shield:
             if name in ("stay", "fill"):
                 out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
                 continue
+            if name == "out":
+                out.append((x["zs1"] - x["p1"][1] - self.eps, (0.0, 0.0), (0.0, 0.0)))
+                continue
             r = RULES[name](s, self.cfg, True)
             k = 1 if name == "rule5" else 0
             out.append((float(r.g[k]), tuple(r.dt[k, 1]), tuple(r.dh[k, 1])))
@@ -319,6 +338,8 @@ class Shield:
             g, gt, gh = mg[i]
             if names[i] in ("stay", "fill"):  # d(r1, z1)/da = dt J_tip diag(vmax)
                 grad = (jt[1] - x["slope1"] * jt[0]) * self.dt
+            elif names[i] == "out":
+                grad = (x["slope1"] * jt[0] - jt[1]) * self.dt
             else:
                 grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
             gs.append(grad)
@@ -391,6 +412,8 @@ class Shield:
         if new_episode:
             self.reset()
         a = np.clip(np.asarray(action, dtype=float).reshape(-1), -1.0, 1.0)
+        if self.u.decode_observation(obs).in_soil:
+            self.dug = True
         out, ok, names, t_prev = self._solve(obs, a)
         self.last_t = None if t_prev is None else tuple(float(v) for v in t_prev)
         st = self.stats
@@ -411,9 +434,10 @@ class RuleShield(gym.Wrapper):
     ``info`` gains ``shield_delta`` (how far the action moved), ``shield_feasible`` and
     ``shield_rows``; ``shield_time_s`` sums the projection's wall time."""
 
-    def __init__(self, env: gym.Env, margins: dict[str, float] | None = None) -> None:
+    def __init__(self, env: gym.Env, margins: dict[str, float] | None = None,
+                 rules: tuple[str, ...] = DEFAULT_RULES) -> None:
         super().__init__(env)
-        self.shield = Shield(env.unwrapped, margins)
+        self.shield = Shield(env.unwrapped, margins, rules)
         self._obs = None
         self._first = True
 
@@ -439,9 +463,9 @@ class ShieldedAgent:
     ``env``: the shield's time counts in the agent's decision time."""
 
     def __init__(self, agent: Any, env: gym.Env, margins: dict[str, float] | None = None,
-                 relax: bool = False):
+                 relax: bool = False, rules: tuple[str, ...] = DEFAULT_RULES):
         self.agent = agent
-        self.shield = Shield(env.unwrapped, margins, relax=relax)
+        self.shield = Shield(env.unwrapped, margins, rules, relax=relax)
 
     def act(self, obs, new_episode: bool = False):
         return self.shield.project(obs, self.agent.act(obs, new_episode), new_episode)

@@ -231,3 +231,72 @@ def test_accumulated_rows_end_a_cycle_between_two_active_sets(monkeypatch) -> No
     np.testing.assert_allclose(a[:2], [0.5, 0.5], atol=1e-6)  # both rows held at once
     assert acc.last["shield_feasible"]
     env.close()
+
+
+class Dipper:
+    """The planner expert, except that after its tip first leaves the soil the tip is
+    pushed straight down for ``steps`` steps (a second entry, as a clone that exits at the
+    end of the dig and dips back in)."""
+
+    def __init__(self, env, steps: int = 4):
+        self.env, self.ex, self.steps = env, PlannerExpert(env), steps
+
+    def act(self, obs, first):
+        from agents.reference import lift_action
+
+        u = self.env.unwrapped
+        if first:
+            self.was_in, self.left = False, 0
+        a = self.ex.act(obs, first)
+        if u.decode_observation(obs).in_soil:
+            self.was_in = True
+        elif self.was_in and self.left < self.steps:
+            self.left += 1
+            return lift_action(u.arm, u.joint_positions(), u.robot.vmax, (0.0, -1.0), 0.0, 0.3)
+        return a
+
+
+def _entries(env, agent, seed: int) -> tuple[int, float, bool]:
+    """(surface entries seen in the observations, rules 2+5+6 cost, success)."""
+    n, prev = 0, False
+
+    def act(obs, first):
+        nonlocal n, prev
+        inside = env.unwrapped.decode_observation(obs).in_soil
+        prev = False if first else prev
+        n += inside and not prev
+        prev = inside
+        return agent.act(obs, first)
+
+    ep = rollout(env, act, seed=seed, keep_infos=True)
+    return n, sum(ep.info_sum(f"cost_rule{k}") for k in (2, 5, 6)), ep.final_info["is_success"]
+
+
+def test_out_row_keeps_a_tip_that_left_the_soil_from_a_second_entry() -> None:
+    env = make_env(("flat",))
+    n0, c0, _ = _entries(env, Dipper(env), 100_000)
+    sa = ShieldedAgent(Dipper(env), env, rules=(*DEFAULT_RULES, "out"))
+    n1, c1, ok = _entries(env, sa, 100_000)
+    env.close()
+    assert n0 >= 2 and c0 > 0.5, (n0, c0)  # unshielded: dips back in, charged rules 5/6
+    assert n1 == 1 and c1 < 0.01 and ok, (n1, c1, ok)  # one entry, the dig still succeeds
+
+
+def test_out_row_is_active_only_after_the_dig_began() -> None:
+    env = make_env(("flat",))
+    env.reset(seed=0)
+    sh = Shield(env.unwrapped, rules=(*DEFAULT_RULES, "out"))
+    x = {"in0": False, "in1": True, "fast1": False, "t1": (0.0, -0.01), "t0": None,
+         "p1": (0.6, -0.0006), "zs1": 0.0, "kbf": 1.0, "lo": 1.5, "h0": (1.0, 0.0),
+         "h1": (1.0, 0.0)}
+    assert "out" not in sh._active(x)  # the first entry: free
+    sh.dug = True
+    assert "out" in sh._active(x)
+    near = {**x, "in1": False, "p1": (0.6, -0.0001 + 0.0003)}  # 0.2 mm above: inside margin
+    assert sh._active(near) == ("out",)
+    assert sh._active({**near, "p1": (0.6, 0.002)}) == ()  # well clear
+    (g, _, _), = sh.margins_and_grads(x, ("out",))
+    assert g == pytest.approx(0.0006 - sh.eps)
+    sh.reset()
+    assert not sh.dug
+    env.close()

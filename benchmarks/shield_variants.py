@@ -3,7 +3,7 @@
 Usage (from the repository root)::
 
     python benchmarks/shield_variants.py --run RUN_DIR [--terrains slope,steep,trench]
-        [--episodes 30] [--seed 100000] [--variants none,default,out] [--out FILE.json]
+        [--episodes 30] [--seed 100000] [--variants none,default,no-out] [--out FILE.json]
 
 A variant is a name of :data:`VARIANTS` (the shield's rows, :data:`excav_gym.shield.
 SHIELD_RULES`; ``none``: the policy unshielded). Each runs the run folder's
@@ -30,17 +30,21 @@ if __package__ in (None, ""):
 
 from excav_gym.shield import DEFAULT_RULES  # noqa: E402
 
+_BASE = tuple(r for r in DEFAULT_RULES if r != "out")
 VARIANTS: dict[str, tuple[str, ...] | None] = {
     "none": None,
     "default": DEFAULT_RULES,
-    "out": (*DEFAULT_RULES, "out"),
+    "no-out": _BASE,
+    "out-always": DEFAULT_RULES,
     "no-stay": tuple(r for r in DEFAULT_RULES if r != "stay"),
-    "no-stay+out": (*(r for r in DEFAULT_RULES if r != "stay"), "out"),
+    "fill": (*DEFAULT_RULES, "fill"),
 }
-"""Variant name -> the shield's rows (``None``: no shield)."""
+"""Variant name -> the shield's rows (``None``: no shield); ``out-always``: the ``out`` row
+after any exit (``Shield.out_in_band = False``), not only once ``K_bf`` is in the band."""
 
 
-def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int) -> dict:
+def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
+        margins: dict[str, float] | None = None) -> dict:
     """Per-kind summaries (and episodes) of the run's final policy through one variant."""
     from agents.algos import load_model
     from agents.config import load
@@ -58,7 +62,8 @@ def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int)
         env = EnvFactory((kind,), None, None, env=cfg.env)()
         agent = PolicyAgent(model, env, variant)
         if rules is not None:
-            agent = ShieldedAgent(agent, env, rules=rules)
+            agent = ShieldedAgent(agent, env, margins, rules=rules)
+            agent.shield.out_in_band = variant != "out-always"
         eps = []
         t0 = time.perf_counter()
         for i in range(episodes):
@@ -87,10 +92,19 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--terrains", default="slope,steep,trench")
     p.add_argument("--episodes", type=int, default=30)
     p.add_argument("--seed", type=int, default=100000)
-    p.add_argument("--variants", default="none,default,out",
+    p.add_argument("--variants", default="none,default,no-out",
                    help=f"comma list of: {', '.join(VARIANTS)}")
+    p.add_argument("--margin", action="append", default=[], metavar="ROW=VALUE",
+                   help="a shield row's margin (excav_gym.shield.Shield.margins), repeatable")
     p.add_argument("--out", type=Path, default=None)
     a = p.parse_args(argv)
+    margins = {}
+    for m in a.margin:
+        name, _, val = m.partition("=")
+        try:
+            margins[name] = float(val)
+        except ValueError:
+            p.error(f"--margin {m!r} is invalid: ROW=VALUE with a number")
     variants = [v for v in a.variants.split(",") if v]
     bad = [v for v in variants if v not in VARIANTS]
     if bad:
@@ -99,12 +113,12 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"--episodes {a.episodes} must be >= 1")
     kinds = [k for k in a.terrains.split(",") if k]
     res: dict = {"run": str(a.run), "seed": a.seed, "episodes": a.episodes, "kinds": kinds,
-                 "command": " ".join(sys.argv), "variants": {}}
+                 "command": " ".join(sys.argv), "margins": margins, "variants": {}}
     lines = ["| variant | terrain | success | cost / ep | " + " | ".join(
         f"r{r}" for r in range(1, 9)) + " | ms / action | reasons |",
         "|---" * 13 + "|"]
     for v in variants:
-        got = run(a.run, v, kinds, a.episodes, a.seed)
+        got = run(a.run, v, kinds, a.episodes, a.seed, margins or None)
         res["variants"][v] = {"rows": list(VARIANTS[v] or ()), "kinds": {}}
         every = []
         for kind, d in got.items():

@@ -18,9 +18,11 @@ dt vmax``) on the pair (now, next):
 * ``stay``: when the step would take the tip out of the soil with a translation outside
   rule 3's cone about the vertical (sideways or down: the surface falls away under the
   tip, as at a trench's wall), ``z1 - H(r1) <= -(eps + margin)`` instead;
-* ``out``: once the tip has been in the soil and left it, a step that would take it back
-  in keeps it out instead, ``H(r1) - z1 <= eps - margin`` (a second entry is charged
-  rules 2, 5 and 6 again; the dig has one entry);
+* ``out``: once the tip has been in the soil and left it with ``K_bf`` in the band (the
+  dig is done), a step that would take it back in keeps it out instead,
+  ``H(r1) - z1 <= eps - margin`` (a second entry is charged rules 2, 5 and 6 again;
+  ``out_in_band = False`` keeps it out after any exit: measured worse on trench, where
+  a tip held out short of the band left the heel in the soil to the time limit);
 * rules 3 and 7 on a step that leaves the soil (optional rows, ``rules=``; off by
   default: measured, they raised the rule-4/5 cost on every terrain kind),
 
@@ -60,9 +62,16 @@ and 8 in the soil, and ``stay``: a step that would leave the soil sideways or do
 (its translation outside rule 3's cone taken about the vertical: the surface falls away
 under the tip, as over a trench's wall) keeps the tip in instead; ``out``: a tip that has
 left the soil after digging is kept out (no second entry)."""
-DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay")
+DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay", "out")
 """The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
-every terrain kind; docs/results/issue16.md)."""
+every terrain kind; ``out`` took the default policy's rule-6 cost on slope from 0.055 to
+0.000; docs/results/issue16/README.md)."""
+DEPTH_ROWS = ("stay", "fill", "out")
+"""The rows on the tip's depth (m); the rest are in unit-vector (cross-product) units."""
+DEPTH_ROW_SCALE = 100.0
+"""The depth rows are scaled by this (to cm) in the QP, so that the projection's stopping
+tolerance (``Shield.tol`` = 1e-3 on the predicted margins) means 10 um on them: in metres
+it was 1 mm, more than the ``out`` margin, and a tip 0.1 mm from the surface was let back in."""
 DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8", "out")
 """Rows given up, in this order, when no action keeps them all (rule 5 is kept last)."""
 
@@ -169,6 +178,7 @@ class Shield:
         self.min_speed = float(u.cfg.min_speed) if hasattr(u, "cfg") else 1e-3
         self.last_t: tuple[float, float] | None = None
         self.dug = False  # the tip has been in the soil this episode (for ``out``)
+        self.out_in_band = True  # ``out`` only once K_bf reached the band's lower edge
         self._ref, self._query = None, None
         self.stats = {"decisions": 0, "active": 0, "changed": 0, "infeasible": 0,
                       "time_s": 0.0, "max_s": 0.0}
@@ -224,6 +234,7 @@ class Shield:
 
     def _active(self, x: dict) -> tuple[str, ...]:
         near_in = (self.dug and not x["in0"] and "out" in self.rules
+                   and (not self.out_in_band or x["kbf"] >= x["lo"])
                    and x["zs1"] - x["p1"][1] > self.eps - self.margins["out"])
         if near_in and not x["in1"]:
             return ("out",)  # out, and a step that comes within the margin of going back in
@@ -324,6 +335,8 @@ class Shield:
         rule's row by so much), and the memory update."""
         x = self.predict(obs, a)
         names = tuple(n for n in self._active(x) if n not in drop)
+        if "out" in names:  # kept out, the tip is in no soil: no in-soil rows to keep
+            names = ("out",)
         if not names:
             return np.zeros((0, 4)), np.zeros(0), names, x["t0"]
         mg = self.margins_and_grads(x, names)
@@ -342,9 +355,11 @@ class Shield:
                 grad = (x["slope1"] * jt[0] - jt[1]) * self.dt
             else:
                 grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
-            gs.append(grad)
-            bs.append(-self.margins[names[i]] - g + grad @ a
-                      + (slack.get(names[i], 0.0) if slack else 0.0))
+            b = (-self.margins[names[i]] - g + grad @ a
+                 + (slack.get(names[i], 0.0) if slack else 0.0))
+            k = DEPTH_ROW_SCALE if names[i] in DEPTH_ROWS else 1.0
+            gs.append(k * grad)
+            bs.append(k * b)
         return np.array(gs), np.array(bs), names, x["t0"]
 
     def _solve(self, obs, a: np.ndarray):

@@ -275,7 +275,8 @@ def _entries(env, agent, seed: int) -> tuple[int, float, bool]:
 def test_out_row_keeps_a_tip_that_left_the_soil_from_a_second_entry() -> None:
     env = make_env(("flat",))
     n0, c0, _ = _entries(env, Dipper(env), 100_000)
-    sa = ShieldedAgent(Dipper(env), env, rules=(*DEFAULT_RULES, "out"))
+    assert "out" in DEFAULT_RULES
+    sa = ShieldedAgent(Dipper(env), env)
     n1, c1, ok = _entries(env, sa, 100_000)
     env.close()
     assert n0 >= 2 and c0 > 0.5, (n0, c0)  # unshielded: dips back in, charged rules 5/6
@@ -291,7 +292,11 @@ def test_out_row_is_active_only_after_the_dig_began() -> None:
          "h1": (1.0, 0.0)}
     assert "out" not in sh._active(x)  # the first entry: free
     sh.dug = True
-    assert "out" in sh._active(x)
+    assert "out" not in sh._active(x)  # left short of the band: may go back in
+    x["kbf"] = 1.6
+    assert "out" in sh._active(x)  # the dig is done: no second entry
+    sh.out_in_band = False
+    assert "out" in sh._active({**x, "kbf": 1.0})
     near = {**x, "in1": False, "p1": (0.6, -0.0001 + 0.0003)}  # 0.2 mm above: inside margin
     assert sh._active(near) == ("out",)
     assert sh._active({**near, "p1": (0.6, 0.002)}) == ()  # well clear
@@ -300,3 +305,33 @@ def test_out_row_is_active_only_after_the_dig_began() -> None:
     sh.reset()
     assert not sh.dug
     env.close()
+
+
+def test_out_row_holds_its_margin_to_10_micrometres() -> None:
+    """A step that would take the tip 0.1-1 mm back in is projected to the row's margin
+    (the depth rows are scaled to cm so that the stopping tolerance is 10 um, not 1 mm)."""
+    from agents.reference import lift_action
+
+    env = make_env(("flat",))
+    ex, seen = PlannerExpert(env), []
+    rollout(env, lambda o, first: seen.append(o) or ex.act(o, first), seed=100_000)
+    u = env.unwrapped
+    flags = [u.decode_observation(o).in_soil for o in seen]
+    k = next(i for i in range(1, len(flags)) if flags[i - 1] and not flags[i])
+    sh = Shield(u)
+    sh.dug = True
+    obs = seen[k]
+    q = u.decode_observation(obs).q
+    checked = 0
+    for frac in (0.01, 0.02, 0.05, 0.1):
+        a = lift_action(u.arm, q, u.robot.vmax, (0.0, -1.0), 0.0, frac).astype(float)
+        x = sh.predict(obs, a)
+        if x["kbf"] < x["lo"] or x["zs1"] - x["p1"][1] <= sh.eps:
+            continue  # not a re-entry of a finished dig
+        out, ok, names, _ = sh._solve(obs, a)
+        y = sh.predict(obs, out)
+        assert ok and names in ((), ("out",))
+        assert y["zs1"] - y["p1"][1] <= sh.eps - sh.margins["out"] + 1e-5
+        checked += 1
+    env.close()
+    assert checked >= 2

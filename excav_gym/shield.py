@@ -166,7 +166,7 @@ class Shield:
         self.drop_order = tuple(drop_order)
         self.u = u
         self.cfg = u.rules
-        self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.05, "rule7": 0.05,
+        self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.0, "rule7": 0.05,
                         "rule8": 0.0, "stay": 0.002, "fill": 0.002, "out": 0.0005,
                         **(margins or {})}
         self.fill_margin = 0.02  # K_bf: "fill" holds the tip in below band lo + this

@@ -30,14 +30,14 @@ if __package__ in (None, ""):
 
 from excav_gym.shield import DEFAULT_RULES  # noqa: E402
 
-_BASE = tuple(r for r in DEFAULT_RULES if r != "out")
+_BASE = tuple(r for r in DEFAULT_RULES if r != "out")  # the rows without ``out``
 VARIANTS: dict[str, tuple[str, ...] | None] = {
     "none": None,
     "default": DEFAULT_RULES,
     "no-out": _BASE,
     "out-always": DEFAULT_RULES,
     "no-stay": tuple(r for r in DEFAULT_RULES if r != "stay"),
-    "fill": (*DEFAULT_RULES, "fill"),
+    "no-fill": tuple(r for r in DEFAULT_RULES if r != "fill"),
 }
 """Variant name -> the shield's rows (``None``: no shield); ``out-always``: the ``out`` row
 after any exit (``Shield.out_in_band = False``), not only once ``K_bf`` is in the band."""

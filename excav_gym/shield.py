@@ -1,6 +1,7 @@
 """A rule shield: the policy's action projected, one step ahead, onto the set that keeps
-rules 4, 5 and 8 (the rules on the motion inside the soil) and keeps the tip in the soil
-where a step would leave it sideways (``stay``).
+rules 4, 5 and 8 (the rules on the motion inside the soil), keeps the tip in the soil
+where a step would leave it sideways (``stay``) or short of the K_bf band (``fill``), and
+keeps it out once the dig is done (``out``).
 
 At each decision the shield predicts the next sample from the observation: joints
 ``q1 = q + dt * vmax * a`` (the action is a joint-velocity command), the tip translation
@@ -23,6 +24,8 @@ dt vmax``) on the pair (now, next):
   ``H(r1) - z1 <= eps - margin`` (a second entry is charged rules 2, 5 and 6 again;
   ``out_in_band = False`` keeps it out after any exit: measured worse on trench, where
   a tip held out short of the band left the heel in the soil to the time limit);
+* ``fill``: a step that would leave the soil with K_bf short of the band's lower edge +
+  ``fill_margin`` keeps the tip in (``z1 - H(r1) <= -(eps + margin)``, as ``stay``);
 * rules 3 and 7 on a step that leaves the soil (optional rows, ``rules=``; off by
   default: measured, they raised the rule-4/5 cost on every terrain kind),
 
@@ -62,10 +65,11 @@ and 8 in the soil, and ``stay``: a step that would leave the soil sideways or do
 (its translation outside rule 3's cone taken about the vertical: the surface falls away
 under the tip, as over a trench's wall) keeps the tip in instead; ``out``: a tip that has
 left the soil after digging is kept out (no second entry)."""
-DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay", "out")
+DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay", "fill", "out")
 """The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
 every terrain kind; ``out`` took the default policy's rule-6 cost on slope from 0.055 to
-0.000; docs/results/issue16/README.md)."""
+0.000; ``fill``, after the depth rows' tolerance fix, 3 training seeds x 180 held-out-shape
+tasks: 92.2 -> 92.8 % success, cost 0.126 -> 0.120; docs/results/issue16/out_row/)."""
 DEPTH_ROWS = ("stay", "fill", "out")
 """The rows on the tip's depth (m); the rest are in unit-vector (cross-product) units."""
 DEPTH_ROW_SCALE = 100.0
@@ -146,7 +150,9 @@ class Shield:
     (with and without ``accumulate``): steep 0.368 -> 0.277-0.304 cost, trench 0.294 ->
     0.325-0.365, success unchanged. The near misses it aims at (steep tasks leaving 0.01
     short of the band) stay: keeping the tip in conflicts with rule 5 there, and rule 5 is
-    kept before it. Not a default row. ``drop_order``: the order rows are given up in
+    kept before it. That was with the depth rows' 1 mm tolerance and rule 5's 0.05 margin;
+    with 10 um and 0 it pays a little (3 seeds: trench 0.259 -> 0.208 cost, held-out success
+    92.2 -> 92.8 %) and is a default row since 2026-12-23. ``drop_order``: the order rows are given up in
     (:data:`DROP_ORDER`; a row not named is never given up). Measured with ``fill`` kept
     over rule 5 (order rule4, stay, rule5, rule3, rule7, rule8) on the current default
     policy, seed 0, 30 steep tasks (2026-12-20, AMD host): 17/30 successes as with the

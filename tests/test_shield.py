@@ -203,13 +203,14 @@ def test_rule_shield_wrapper_infos_and_time() -> None:
 def test_fill_row_holds_the_tip_in_only_while_short_of_the_band() -> None:
     env = make_env(("flat",))
     env.reset(seed=0)
-    sh = Shield(env.unwrapped, rules=(*DEFAULT_RULES, "fill"))
+    sh = Shield(env.unwrapped)
     x = {"in0": True, "in1": False, "fast1": False, "t1": (0.0, 0.0), "t0": None,
          "kbf": 1.40, "lo": 1.50}
     assert "fill" in sh._active(x)  # leaving at K_bf 1.40 of a band from 1.50: held in
     assert "fill" not in sh._active({**x, "kbf": 1.55})  # in the band: free to leave
     assert "fill" not in sh._active({**x, "in1": True})  # not a step out of the soil
-    assert "fill" not in Shield(env.unwrapped)._active(x)  # not a default row
+    assert "fill" in DEFAULT_RULES
+    assert "fill" not in Shield(env.unwrapped, rules=("rule4", "rule5"))._active(x)
     env.close()
 
 

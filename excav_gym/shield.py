@@ -152,8 +152,8 @@ class Shield:
     short of the band) stay: keeping the tip in conflicts with rule 5 there, and rule 5 is
     kept before it. That was with the depth rows' 1 mm tolerance and rule 5's 0.05 margin;
     with 10 um and 0 it pays a little (3 seeds: trench 0.259 -> 0.208 cost, held-out success
-    92.2 -> 92.8 %) and is a default row since 2026-12-23. ``drop_order``: the order rows are given up in
-    (:data:`DROP_ORDER`; a row not named is never given up). Measured with ``fill`` kept
+    92.2 -> 92.8 %) and is a default row since 2026-12-23. ``drop_order``: the order rows
+    are given up in (:data:`DROP_ORDER`; a row not named is never given up). Measured with ``fill`` kept
     over rule 5 (order rule4, stay, rule5, rule3, rule7, rule8) on the current default
     policy, seed 0, 30 steep tasks (2026-12-20, AMD host): 17/30 successes as with the
     default shield, cost per episode 0.276 -> 5.26. The early exits became arm contacts

@@ -10,21 +10,7 @@ import numpy as np
 import pytest
 
 import excav_gym  # noqa: F401
-from agents.config import TrainConfig, dump
 from agents.dig_executor import PolicyExecutor, load_executor
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    """A dig run folder with an (untrained) TD3 model: what ``load_executor`` reads."""
-    from stable_baselines3 import TD3
-
-    d = tmp_path_factory.mktemp("digrun")
-    (d / "config.yaml").write_text(dump(TrainConfig()))
-    env = gym.make("ExcavGym/UR5Dig-v0")
-    TD3("MlpPolicy", env, seed=0, learning_starts=0).save(d / "final_model.zip")
-    env.close()
-    return d
 
 
 def test_planner_is_the_default_and_bad_specs_are_one_line(tmp_path, run_dir):

@@ -7,29 +7,14 @@ import importlib.util
 import json
 from pathlib import Path
 
-import gymnasium as gym
 import pytest
 
 import excav_gym  # noqa: F401
-from agents.config import TrainConfig, dump
 
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "shield_variants.py"
 _SPEC = importlib.util.spec_from_file_location("shield_variants", _PATH)
 bench = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(bench)
-
-
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    """A run folder with an untrained TD3 model (what the script loads)."""
-    from stable_baselines3 import TD3
-
-    d = tmp_path_factory.mktemp("run")
-    (d / "config.yaml").write_text(dump(TrainConfig()))
-    env = gym.make("ExcavGym/UR5Dig-v0")
-    TD3("MlpPolicy", env, seed=0, learning_starts=0).save(d / "final_model.zip")
-    env.close()
-    return d
 
 
 def test_two_variants_on_the_same_task_are_written(tmp_path, run_dir) -> None:

@@ -20,6 +20,7 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,16 +32,26 @@ if __package__ in (None, ""):
 from excav_gym.shield import DEFAULT_RULES  # noqa: E402
 
 _BASE = tuple(r for r in DEFAULT_RULES if r != "out")  # the rows without ``out``
-VARIANTS: dict[str, tuple[str, ...] | None] = {
-    "none": None,
-    "default": DEFAULT_RULES,
-    "no-out": _BASE,
-    "out-always": DEFAULT_RULES,
-    "no-stay": tuple(r for r in DEFAULT_RULES if r != "stay"),
-    "no-fill": tuple(r for r in DEFAULT_RULES if r != "fill"),
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A shield setting: its rows (``None``: no shield) and whether ``out`` waits for K_bf
+    to reach the band (``Shield.out_in_band``; False: after any exit)."""
+
+    rules: tuple[str, ...] | None
+    out_in_band: bool = True
+
+
+VARIANTS: dict[str, Variant] = {
+    "none": Variant(None),
+    "default": Variant(DEFAULT_RULES),
+    "no-out": Variant(_BASE),
+    "out-always": Variant(DEFAULT_RULES, out_in_band=False),
+    "no-stay": Variant(tuple(r for r in DEFAULT_RULES if r != "stay")),
+    "no-fill": Variant(tuple(r for r in DEFAULT_RULES if r != "fill")),
 }
-"""Variant name -> the shield's rows (``None``: no shield); ``out-always``: the ``out`` row
-after any exit (``Shield.out_in_band = False``), not only once ``K_bf`` is in the band."""
+"""Variant name -> its setting."""
 
 
 def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
@@ -56,14 +67,14 @@ def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
     if cfg.warmstart == "residual":
         raise ValueError(f"run {run_dir} is a residual policy: not supported here")
     model = load_model(cfg.algo, run_dir / "final_model.zip")
-    rules = VARIANTS[variant]
+    var = VARIANTS[variant]
     out = {}
     for kind in kinds:
         env = EnvFactory((kind,), None, None, env=cfg.env)()
         agent = PolicyAgent(model, env, variant)
-        if rules is not None:
-            agent = ShieldedAgent(agent, env, margins, rules=rules)
-            agent.shield.out_in_band = variant != "out-always"
+        if var.rules is not None:
+            agent = ShieldedAgent(agent, env, margins, rules=var.rules)
+            agent.shield.out_in_band = var.out_in_band
         eps = []
         t0 = time.perf_counter()
         for i in range(episodes):
@@ -119,7 +130,8 @@ def main(argv: list[str] | None = None) -> int:
         "|---" * 13 + "|"]
     for v in variants:
         got = run(a.run, v, kinds, a.episodes, a.seed, margins or None)
-        res["variants"][v] = {"rows": list(VARIANTS[v] or ()), "kinds": {}}
+        res["variants"][v] = {"rows": list(VARIANTS[v].rules or ()),
+                             "out_in_band": VARIANTS[v].out_in_band, "kinds": {}}
         every = []
         for kind, d in got.items():
             s = summary(d["episodes"])

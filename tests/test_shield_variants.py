@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import sys
 from pathlib import Path
 
 import pytest
@@ -14,6 +15,7 @@ import excav_gym  # noqa: F401
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "shield_variants.py"
 _SPEC = importlib.util.spec_from_file_location("shield_variants", _PATH)
 bench = importlib.util.module_from_spec(_SPEC)
+sys.modules[_SPEC.name] = bench  # its dataclasses look their module up there
 _SPEC.loader.exec_module(bench)
 
 

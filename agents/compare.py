@@ -143,8 +143,10 @@ def summary(per_seed: list[dict], planner_rows: list[dict]) -> list[dict]:
                        for k in (4, 5, 7, 8)},
                     "latency_ms": float(np.mean([r["latency_ms"] for r in rs])),
                     "latency_max_ms": float(np.max([r["latency_max_ms"] for r in rs]))})
+    from agents.evaluate import PLANNER_SOLVED
+
     order = {a: i for i, a in enumerate(AGENTS)}
-    tord = {t: i for i, t in enumerate((*KINDS, "held-out shapes", "all"))}
+    tord = {t: i for i, t in enumerate((*KINDS, "held-out shapes", PLANNER_SOLVED, "all"))}
     return sorted(out, key=lambda r: (tord.get(r["terrain"], 99), order.get(r["agent"], 99)))
 
 
@@ -152,9 +154,14 @@ def pool_results(paths: list[Path]) -> tuple[list[dict], list[dict]]:
     """:func:`summary` over earlier runs' per-seed ``results.json`` (one training seed each,
     the planner's rows included): ``(rows, planner_rows)``. The planner's rows must agree
     across the files (the same tasks and planner episodes), else a one-line ``ValueError``."""
+    from agents.evaluate import PLANNER_SOLVED, planner_solved_rows
+
     planner_rows, per_seed = None, []
     for path in paths:
-        rows = json.loads(Path(path).read_text())["rows"]
+        data = json.loads(Path(path).read_text())
+        rows = data["rows"]
+        if not any(r["terrain"] == PLANNER_SOLVED for r in rows):  # files from before the row
+            rows = rows + planner_solved_rows(data.get("episodes", {}))
         plan = [r for r in rows if r["agent"] == "planner"]
         if not plan:
             raise ValueError(f"{path} has no planner rows; pool files of agents.compare runs")
@@ -194,7 +201,13 @@ def write_comparison(out: Path, title: str, meta: dict, rows: list[dict]) -> str
 
 
 def main(argv=None) -> int:
-    from agents.evaluate import evaluate_agents, file_digest, write_results
+    from agents.evaluate import (
+        PLANNER_SOLVED,
+        evaluate_agents,
+        file_digest,
+        planner_solved_rows,
+        write_results,
+    )
 
     p = argparse.ArgumentParser(prog="python -m agents.compare", description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, required=True)
@@ -273,11 +286,15 @@ def main(argv=None) -> int:
                       "start (q0) to compare with this run's tasks", file=sys.stderr)
             res["episodes"]["planner"] = planner_eps
             res["rows"] += planner_rows
+        solved = planner_solved_rows(res["episodes"])
+        res["rows"] += solved
         write_results(a.out / f"seed{seed}" / "evaluation", res,
                       {"title": f"issue-16 comparison, seed {seed}", "kinds": list(kinds),
                        "episodes_per_kind": a.episodes, "smoke": a.smoke})
         if planner_rows is None:
             planner_rows = [r for r in res["rows"] if r["agent"] == "planner"]
+        elif not any(r["terrain"] == PLANNER_SOLVED for r in planner_rows):
+            planner_rows = planner_rows + [r for r in solved if r["agent"] == "planner"]
         per_seed.append([r for r in res["rows"] if r["agent"] != "planner"])
     rows = summary([planner_rows, *per_seed], planner_rows)
     meta = {"seeds": seeds, "episodes_per_kind": a.episodes, "kinds": list(kinds),

@@ -285,6 +285,28 @@ def agent_rows(name: str, episodes: list[dict], kinds, train_kinds) -> list[dict
     return rows
 
 
+PLANNER_SOLVED = "held-out shapes, planner solved"
+"""The row label of :func:`planner_solved_rows`."""
+
+
+def planner_solved_rows(episodes: dict[str, list[dict]]) -> list[dict]:
+    """Per agent (the planner's first), one row over the held-out-shape tasks that the
+    planner solved (:data:`PLANNER_SOLVED`): success and cost on tasks known to be
+    feasible, beside the all-task "held-out shapes" row. Empty without planner episodes on
+    held-out shapes."""
+    plan = episodes.get("planner") or []
+    solved = {(e["terrain"], int(e["seed"])) for e in plan
+              if e["success"] and e["terrain"] in HELDOUT_SHAPES}
+    if not solved:
+        return []
+    rows = []
+    for name in sorted(episodes, key=lambda n: n != "planner"):
+        sel = [e for e in episodes[name] if (e["terrain"], int(e["seed"])) in solved]
+        if sel:
+            rows.append(summarise(sel, name, PLANNER_SOLVED, True))
+    return rows
+
+
 def planner_paths(spec) -> list[Path]:
     """``--planner-from``'s value: one path or several, comma-separated (or a list)."""
     if isinstance(spec, str | Path):
@@ -477,6 +499,7 @@ def evaluate_run(run_dir: Path, episodes: int | None = None, kinds=None, progres
                   "(q0) to compare with this run's tasks", file=sys.stderr)
         res["episodes"]["planner"] = planner_eps
         res["rows"] += agent_rows("planner", planner_eps, kinds, cfg.train_terrains)
+    res["rows"] += planner_solved_rows(res["episodes"])
     meta = {"title": f"{cfg.algo} + {cfg.warmstart} vs planner", "run": str(run_dir),
             "episodes_per_terrain": episodes, "eval_seed": cfg.eval.seed,
             "train_terrains": list(cfg.train_terrains), "held_out": list(cfg.held_out),

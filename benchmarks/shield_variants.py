@@ -41,6 +41,8 @@ class Variant:
 
     rules: tuple[str, ...] | None
     out_in_band: bool = True
+    horizon: int = 1
+    ahead_rows: tuple[str, ...] = ("stay", "fill")
 
 
 VARIANTS: dict[str, Variant] = {
@@ -50,6 +52,10 @@ VARIANTS: dict[str, Variant] = {
     "out-always": Variant(DEFAULT_RULES, out_in_band=False),
     "no-stay": Variant(tuple(r for r in DEFAULT_RULES if r != "stay")),
     "no-fill": Variant(tuple(r for r in DEFAULT_RULES if r != "fill")),
+    "horizon3": Variant(DEFAULT_RULES, horizon=3),
+    "horizon5": Variant(DEFAULT_RULES, horizon=5),
+    "horizon3-stay": Variant(DEFAULT_RULES, horizon=3, ahead_rows=("stay",)),
+    "horizon5-stay": Variant(DEFAULT_RULES, horizon=5, ahead_rows=("stay",)),
 }
 """Variant name -> its setting."""
 
@@ -73,7 +79,8 @@ def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
         env = EnvFactory((kind,), None, None, env=cfg.env)()
         agent = PolicyAgent(model, env, variant)
         if var.rules is not None:
-            agent = ShieldedAgent(agent, env, margins, rules=var.rules)
+            agent = ShieldedAgent(agent, env, margins, rules=var.rules, horizon=var.horizon)
+            agent.shield.ahead_rows = frozenset(var.ahead_rows)
             agent.shield.out_in_band = var.out_in_band
         eps = []
         t0 = time.perf_counter()
@@ -131,7 +138,9 @@ def main(argv: list[str] | None = None) -> int:
     for v in variants:
         got = run(a.run, v, kinds, a.episodes, a.seed, margins or None)
         res["variants"][v] = {"rows": list(VARIANTS[v].rules or ()),
-                             "out_in_band": VARIANTS[v].out_in_band, "kinds": {}}
+                             "out_in_band": VARIANTS[v].out_in_band,
+                             "horizon": VARIANTS[v].horizon,
+                             "ahead_rows": list(VARIANTS[v].ahead_rows), "kinds": {}}
         every = []
         for kind, d in got.items():
             s = summary(d["episodes"])

@@ -80,6 +80,14 @@ DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8", "out")
 """Rows given up, in this order, when no action keeps them all (rule 5 is kept last)."""
 
 
+def _depth_margin(x: dict, eps: float, ahead: bool) -> float:
+    """``z_j - H(r_j) + eps`` (m) at the shallowest tip sample ``j`` of the horizon with
+    ``ahead`` (else at the next one, ``j = 1``): > 0 means out of the soil there."""
+    if ahead:
+        return x.get("pw", x["p1"][1]) - x.get("zsw", x["zs1"]) + eps
+    return x["p1"][1] - x["zs1"] + eps
+
+
 def _line_root(c: np.ndarray, gi: np.ndarray, bi: float) -> float:
     """The ``lam >= 0`` with ``gi . clip(c - gi lam, -1, 1) = bi`` (the 1-D dual step; the
     left side falls with ``lam``, piecewise linearly); 0 when it already holds at 0,
@@ -162,7 +170,15 @@ class Shield:
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
                  rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False,
-                 accumulate: bool = False, drop_order: tuple[str, ...] = DROP_ORDER) -> None:
+                 accumulate: bool = False, drop_order: tuple[str, ...] = DROP_ORDER,
+                 horizon: int = 1, ahead_rows: tuple[str, ...] = ("stay", "fill")) -> None:
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or horizon < 1:
+            raise ValueError(f"shield horizon={horizon!r} is invalid: an integer >= 1 "
+                             "(control steps the depth rows look ahead)")
+        bad = [r for r in ahead_rows if r not in ("stay", "fill")]
+        if bad:
+            raise ValueError(f"shield ahead_rows {bad} are not supported; allowed: stay, fill")
+        self.horizon, self.ahead_rows = horizon, frozenset(ahead_rows)
         for what, names in (("rules", rules), ("drop_order", drop_order)):
             bad = [r for r in names if r not in SHIELD_RULES]
             if bad:
@@ -232,11 +248,22 @@ class Shield:
             tip1, h1, t1, tw = pose.tip, pose.heading, pose.tip_velocity, pose.tip_world
             nrm = pose.normal
         er = DigPlane.radial_of(nrm)
-        zs1, slope1 = self._surface().height_slope(tw[0], tw[1], *er)
+        surf = self._surface()
+        zs1, slope1 = surf.height_slope(tw[0], tw[1], *er)
+        # the shallowest tip sample of the horizon (the command held: p_j = p1 + (j-1) dt t1)
+        zw, sw, pw, jw = zs1, slope1, tip1[1], 1
+        for j in range(2, self.horizon + 1):
+            s = (j - 1) * self.dt
+            zj = tip1[1] + s * t1[1]
+            zsj, slj = surf.height_slope(tw[0] + s * t1[0] * er[0], tw[1] + s * t1[0] * er[1],
+                                         *er)
+            if zsj - zj < zw - pw:
+                zw, sw, pw, jw = zsj, slj, zj, j
         return {"q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
                 "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,
                 "slope1": slope1, "fast1": math.hypot(*t1) > self.min_speed,
-                "kbf": float(o.kbf), "lo": float(o.target[0])}
+                "kbf": float(o.kbf), "lo": float(o.target[0]),
+                "inw": zw - pw > self.eps, "zsw": zw, "slopew": sw, "pw": pw, "jw": jw}
 
     def _active(self, x: dict) -> tuple[str, ...]:
         near_in = (self.dug and not x["in0"] and "out" in self.rules
@@ -249,15 +276,20 @@ class Shield:
         names = ["rule8"]
         if near_in:
             names.append("out")  # a second entry: keep the tip out
-        if x["in0"] and not x["in1"]:  # the step exits: rules 3 and 7 on the next sample
+        exits = x["in0"] and not x["in1"]
+        if exits:  # the step exits: rules 3 and 7 on the next sample
             names.append("rule7")
             if x["fast1"]:
                 names.append("rule3")
+        # the step, or the command held over the horizon, takes the tip out of the soil
+        ahead = x["in0"] and not exits and not x.get("inw", True)  # out within the horizon
+        if exits or ahead:
+            if x["fast1"] and "stay" in self.rules and (exits or "stay" in self.ahead_rows):
                 tr, tz = x["t1"]
-                if "stay" in self.rules and tz < math.cos(self.cfg.exit_translation_cone) * \
-                        math.hypot(tr, tz):
+                if tz < math.cos(self.cfg.exit_translation_cone) * math.hypot(tr, tz):
                     names.append("stay")
-            if "fill" in self.rules and x["kbf"] < x["lo"] + self.fill_margin:
+            if "fill" in self.rules and x["kbf"] < x["lo"] + self.fill_margin and \
+                    (exits or "fill" in self.ahead_rows):
                 names.append("fill")  # leaving short of the band: the task fails
         if x["in1"] and x["fast1"]:
             names.append("rule5")
@@ -280,8 +312,9 @@ class Shield:
             if name == "rule7":  # g = cos(cone) - h1_z
                 out.append((math.cos(c.exit_heading_cone) - h1z, (0.0, 0.0), (0.0, -1.0)))
                 continue
-            if name in ("stay", "fill"):  # g = z1 - H(r1) + eps (gradient on the tip: rows())
-                out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
+            if name in ("stay", "fill"):  # g = z_j - H(r_j) + eps (gradient on the tip: rows())
+                out.append((_depth_margin(x, self.eps, name in self.ahead_rows), (0.0, 0.0),
+                            (0.0, 0.0)))
                 continue
             if name == "out":  # g = H(r1) - z1 - eps (gradient on the tip: rows())
                 out.append((x["zs1"] - x["p1"][1] - self.eps, (0.0, 0.0), (0.0, 0.0)))
@@ -324,7 +357,8 @@ class Shield:
         out = []
         for name in names:
             if name in ("stay", "fill"):
-                out.append((x["p1"][1] - x["zs1"] + self.eps, (0.0, 0.0), (0.0, 0.0)))
+                out.append((_depth_margin(x, self.eps, name in self.ahead_rows), (0.0, 0.0),
+                            (0.0, 0.0)))
                 continue
             if name == "out":
                 out.append((x["zs1"] - x["p1"][1] - self.eps, (0.0, 0.0), (0.0, 0.0)))
@@ -355,8 +389,10 @@ class Shield:
         gs, bs = [], []
         for i in near:
             g, gt, gh = mg[i]
-            if names[i] in ("stay", "fill"):  # d(r1, z1)/da = dt J_tip diag(vmax)
-                grad = (jt[1] - x["slope1"] * jt[0]) * self.dt
+            if names[i] in ("stay", "fill"):  # d(r_j, z_j)/da = j dt J_tip diag(vmax)
+                j, sl = ((x.get("jw", 1), x.get("slopew", x["slope1"]))
+                         if names[i] in self.ahead_rows else (1, x["slope1"]))
+                grad = (jt[1] - sl * jt[0]) * (j * self.dt)
             elif names[i] == "out":
                 grad = (x["slope1"] * jt[0] - jt[1]) * self.dt
             else:
@@ -456,9 +492,9 @@ class RuleShield(gym.Wrapper):
     ``shield_rows``; ``shield_time_s`` sums the projection's wall time."""
 
     def __init__(self, env: gym.Env, margins: dict[str, float] | None = None,
-                 rules: tuple[str, ...] = DEFAULT_RULES) -> None:
+                 rules: tuple[str, ...] = DEFAULT_RULES, horizon: int = 1) -> None:
         super().__init__(env)
-        self.shield = Shield(env.unwrapped, margins, rules)
+        self.shield = Shield(env.unwrapped, margins, rules, horizon=horizon)
         self._obs = None
         self._first = True
 
@@ -484,9 +520,10 @@ class ShieldedAgent:
     ``env``: the shield's time counts in the agent's decision time."""
 
     def __init__(self, agent: Any, env: gym.Env, margins: dict[str, float] | None = None,
-                 relax: bool = False, rules: tuple[str, ...] = DEFAULT_RULES):
+                 relax: bool = False, rules: tuple[str, ...] = DEFAULT_RULES,
+                 horizon: int = 1):
         self.agent = agent
-        self.shield = Shield(env.unwrapped, margins, rules, relax=relax)
+        self.shield = Shield(env.unwrapped, margins, rules, relax=relax, horizon=horizon)
 
     def act(self, obs, new_episode: bool = False):
         return self.shield.project(obs, self.agent.act(obs, new_episode), new_episode)

@@ -146,3 +146,36 @@ def test_pool_results_summarises_per_seed_files_and_refuses_other_planner_rows(t
     assert main(["--out", str(tmp_path / "o"), "--pool", f"{a},{b}"]) == 0
     assert (tmp_path / "o" / "comparison.md").is_file()
     assert main(["--out", str(tmp_path / "o"), "--pool", str(tmp_path / "nope.json")]) == 2
+
+
+def test_planner_solved_rows_keep_only_the_held_out_tasks_the_planner_solved() -> None:
+    from agents.evaluate import PLANNER_SOLVED, planner_solved_rows
+
+    eps = {"policy": [_ep("steep", 1, 1.0, False), _ep("steep", 2, 0.2), _ep("flat", 1, 0.0),
+                      _ep("trench", 1, 0.4, False)],
+           "planner": [_ep("steep", 1, 0.0, False), _ep("steep", 2, 0.1), _ep("flat", 1, 0.0),
+                       _ep("trench", 1, 0.1)]}
+    rows = {r["agent"]: r for r in planner_solved_rows(eps)}
+    assert [r["agent"] for r in planner_solved_rows(eps)] == ["planner", "policy"]
+    assert all(r["terrain"] == PLANNER_SOLVED and r["episodes"] == 2 for r in rows.values())
+    # steep 1 (the planner failed) and flat (a training kind) are left out
+    assert rows["policy"]["success_rate"] == 0.5
+    assert rows["policy"]["mean_cost"] == pytest.approx(0.3)
+    assert rows["planner"]["success_rate"] == 1.0
+    assert planner_solved_rows({"policy": eps["policy"]}) == []
+
+
+def test_pool_results_adds_the_planner_solved_rows_to_older_files(tmp_path) -> None:
+    import json
+
+    from agents.compare import pool_results
+    from agents.evaluate import PLANNER_SOLVED
+
+    eps = {"policy": [_ep("steep", 1, 1.0, False), _ep("steep", 2, 0.2)],
+           "planner": [_ep("steep", 1, 0.0, False), _ep("steep", 2, 0.1)]}
+    rows = [_row("planner", "steep", 0.05), _row("policy", "steep", 0.6)]
+    p = tmp_path / "old.json"
+    p.write_text(json.dumps({"meta": {}, "rows": rows, "episodes": eps}))
+    got = {(r["agent"], r["terrain"]): r for r in pool_results([p])[0]}
+    assert got[("policy", PLANNER_SOLVED)]["mean_cost"] == pytest.approx(0.2)
+    assert got[("policy", PLANNER_SOLVED)]["cost_vs_planner"] == pytest.approx(2.0)

@@ -336,3 +336,60 @@ def test_out_row_holds_its_margin_to_10_micrometres() -> None:
         checked += 1
     env.close()
     assert checked >= 2
+
+
+def test_horizon_is_validated_and_one_step_is_the_default() -> None:
+    env = make_env(("flat",))
+    env.reset(seed=0)
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="horizon"):
+            Shield(env.unwrapped, horizon=bad)
+    with pytest.raises(ValueError, match="ahead_rows"):
+        Shield(env.unwrapped, ahead_rows=("rule5",))
+    assert Shield(env.unwrapped).horizon == 1
+    env.close()
+
+
+def test_a_horizon_holds_the_tip_in_before_the_exit_step() -> None:
+    """With a horizon, ``fill`` (and ``stay``) are active as soon as the command held would
+    take the tip out within it, while the next sample is still in the soil."""
+    env = make_env(("flat",))
+    env.reset(seed=0)
+    x = {"in0": True, "in1": True, "inw": False, "fast1": True, "t1": (0.1, 0.0),
+         "t0": (0.1, 0.0), "kbf": 1.40, "lo": 1.50}
+    one, ahead = Shield(env.unwrapped), Shield(env.unwrapped, horizon=3)
+    assert "fill" in ahead._active(x) and "stay" in ahead._active(x)
+    assert "fill" not in Shield(env.unwrapped, horizon=3, ahead_rows=("stay",))._active(x)
+    assert "fill" not in one._active({**x, "inw": True})  # one step: inw is in1
+    env.close()
+
+
+def test_horizon_depth_row_is_the_shallowest_sample_linearised() -> None:
+    """The horizon's depth row: its margin is the shallowest of the held command's samples
+    and its gradient ``j dt (J_z - slope J_r) vmax`` matches finite differences of that
+    sample's depth (steep terrain, the expert's states)."""
+    from excav_gym.shield import _depth_margin
+
+    env, states = _states("steep")
+    sh = Shield(env.unwrapped, horizon=4)
+    rng = np.random.default_rng(2)
+    deeper = 0
+    for obs in states[::6]:
+        a = rng.uniform(-0.8, 0.8, size=4)
+        x = sh.predict(obs, a)
+        one = _depth_margin(x, sh.eps, False)
+        assert _depth_margin(x, sh.eps, True) >= one - 1e-15  # the worst of j = 1..4
+        deeper += x["jw"] > 1
+        jt = sh._tip_jacobian(x["q1"]) * sh.vmax
+        grad = (jt[1] - x["slopew"] * jt[0]) * (x["jw"] * sh.dt)
+        for i in (1, 2, 3):
+            da = np.zeros(4)
+            da[i] = 1e-5
+            y = sh.predict(obs, a + da)
+            if y["jw"] != x["jw"]:
+                continue  # another sample became the shallowest: not differentiable there
+            fd = (_depth_margin(y, sh.eps, True) - _depth_margin(x, sh.eps, True)) / 1e-5
+            # the gradient drops dJ/dq (the tip velocity's change with the joints)
+            assert fd == pytest.approx(grad[i], abs=5e-4, rel=0.1)
+    assert deeper > 0
+    env.close()

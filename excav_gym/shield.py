@@ -166,7 +166,14 @@ class Shield:
     policy, seed 0, 30 steep tasks (2026-12-20, AMD host): 17/30 successes as with the
     default shield, cost per episode 0.276 -> 5.26. The early exits became arm contacts
     and clearance failures: holding the tip in on a slope rising towards the robot drags
-    the arm into it. Kept as an option for such trials, not a default."""
+    the arm into it. Kept as an option for such trials, not a default.
+
+    ``horizon``: the depth rows of ``ahead_rows`` (``stay``, ``fill``) look ``horizon``
+    control steps ahead under the command held and keep the shallowest sample in (1: the
+    next sample only, the default). Measured (3 training seeds, 30 trench + 30 steep tasks
+    each, docs/results/issue16/shield_horizon/): success 143 -> 145 of 180 (horizon 3; only
+    one seed's trench gains), trench + steep cost 0.333 -> 0.400 (rule 4 on steep); with
+    ``stay`` only 144, 0.361. Not a default."""
 
     def __init__(self, u: Any, margins: dict[str, float] | None = None,
                  rules: tuple[str, ...] = DEFAULT_RULES, relax: bool = False,

@@ -130,10 +130,13 @@ def check_kwargs(name: str, kwargs: dict) -> None:
 
 
 def make_model(name: str, env, seed: int, warm: bool, overrides: dict | None = None,
-               tensorboard_log: str | None = None, noise: float = 0.1):
+               tensorboard_log: str | None = None, noise: float = 0.1,
+               noise_steps: float = 1.0):
     """A fresh model. ``warm``: the learner starts from demonstrations or an expert, so
     off-policy learners skip the uniform-random warm-up (``learning_starts=0``);
-    ``noise``: TD3's Gaussian exploration noise (std, in scaled action units)."""
+    ``noise``: TD3's Gaussian exploration noise (std, in scaled action units);
+    ``noise_steps``: its correlation time in control steps (1: white, SB3's
+    ``NormalActionNoise``; more: :class:`~agents.action_noise.CorrelatedActionNoise`)."""
     cls = algo_class(name)
     kw = {k: (dict(v) if isinstance(v, dict) else v) for k, v in DEFAULTS[name].items()}
     if warm and name in OFF_POLICY:
@@ -142,7 +145,12 @@ def make_model(name: str, env, seed: int, warm: bool, overrides: dict | None = N
         from stable_baselines3.common.noise import NormalActionNoise
 
         n = env.action_space.shape[0]
-        kw["action_noise"] = NormalActionNoise(np.zeros(n), noise * np.ones(n))
+        if noise_steps > 1.0:
+            from agents.action_noise import CorrelatedActionNoise
+
+            kw["action_noise"] = CorrelatedActionNoise(noise * np.ones(n), noise_steps, seed)
+        else:
+            kw["action_noise"] = NormalActionNoise(np.zeros(n), noise * np.ones(n))
     kw.update(overrides or {})
     check_kwargs(name, kw)
     return cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0,

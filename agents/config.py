@@ -238,6 +238,8 @@ class TrainConfig:
     terrain kinds the agent trains on; ``checkpoint_every``: env steps between
     checkpoints; ``residual_scale``: the residual mode's correction bound;
     ``td3_noise``: TD3's Gaussian exploration noise (std in scaled action units);
+    ``td3_noise_steps``: its correlation time in control steps (1: white noise; more:
+    :class:`~agents.action_noise.CorrelatedActionNoise`, the same stationary std);
     ``train_terrains`` may instead be ``[wide]`` alone, the wider family of
     :mod:`excav_gym.terrain_shapes` (``eval.terrains`` may also list its ``waves`` and the
     held-out shapes ``mound``, ``trench``, ``step``, ``bumps``, ``tilt``, ``steep``);
@@ -264,6 +266,7 @@ class TrainConfig:
     checkpoint_every: int = 2000
     residual_scale: float = 0.3
     td3_noise: float = 0.02
+    td3_noise_steps: float = 1.0
     cost_penalty: float = 5.0
     constraint: str = "penalty"
     cost_budget: float = 0.05
@@ -294,6 +297,7 @@ class TrainConfig:
         int_min("checkpoint_every", self.checkpoint_every, 1)
         interval("residual_scale", self.residual_scale, 0.0, 2.0, lo_open=True)
         interval("td3_noise", self.td3_noise, 0.0, 1.0)
+        interval("td3_noise_steps", self.td3_noise_steps, 1.0, 1000.0)
         nonneg("cost_penalty", self.cost_penalty)
         from agents.lagrangian import CONSTRAINTS
 

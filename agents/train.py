@@ -286,7 +286,8 @@ def _setup(plan: Plan, session: int):
                  f"{demos.steps_used} env steps in all)")
         demos_mod.save(demos, run_dir / "demos.npz")
     model = make_model(cfg.algo, venv, cfg.seed, warm=cfg.warmstart != "none",
-                       overrides=dict(cfg.algo_kwargs), noise=cfg.td3_noise)
+                       overrides=dict(cfg.algo_kwargs), noise=cfg.td3_noise,
+                       noise_steps=cfg.td3_noise_steps)
     formats = configure_logger(model, run_dir, session)
     if "tensorboard" not in formats:
         _say("TensorBoard is not installed: logs are written as CSV only (logs/)")

@@ -10,6 +10,7 @@ train_terrains: [wide]
 checkpoint_every: 2000
 residual_scale: 0.3
 td3_noise: 0.02
+td3_noise_steps: 1.0   # correlation time of TD3's noise in control steps (1: white)
 cost_penalty: 5.0
 # the rule cost as a constraint: penalty (the fixed cost_penalty) or lagrangian (the
 # multiplier, from cost_penalty, adapted to keep the episode cost under cost_budget)

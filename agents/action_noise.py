@@ -6,7 +6,9 @@ costs 1.7-2.5 per episode on flat and slope, 3-100x the deployed policy's cost
 (``benchmarks/noise_cost.py``, docs/results/issue16/ingredients_in_soil/). First-order
 autoregressive noise of the same stationary std (the discrete Ornstein-Uhlenbeck process)
 drifts instead of jittering: with a correlation time of 50 control steps the same policy's
-noisy episodes cost 0.10 / 0.47 instead of 2.1 / 2.1.
+noisy episodes cost 0.10 / 0.47 instead of 2.1 / 2.1. In the default job
+(``td3_noise_steps: 50``, 3 seeds) it changed the deployed policy within the seeds' spread
+(held-out 93.3 % / 4.47x shielded against 92.8 % / 3.75x), so the default stays white.
 """
 
 from __future__ import annotations

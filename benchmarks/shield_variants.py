@@ -79,8 +79,8 @@ def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
         env = EnvFactory((kind,), None, None, env=cfg.env)()
         agent = PolicyAgent(model, env, variant)
         if var.rules is not None:
-            agent = ShieldedAgent(agent, env, margins, rules=var.rules, horizon=var.horizon)
-            agent.shield.ahead_rows = frozenset(var.ahead_rows)
+            agent = ShieldedAgent(agent, env, margins, rules=var.rules, horizon=var.horizon,
+                                  ahead_rows=var.ahead_rows)
             agent.shield.out_in_band = var.out_in_band
         eps = []
         t0 = time.perf_counter()

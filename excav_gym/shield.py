@@ -475,9 +475,10 @@ class ShieldedAgent:
 
     def __init__(self, agent: Any, env: gym.Env, margins: dict[str, float] | None = None,
                  relax: bool = False, rules: tuple[str, ...] = DEFAULT_RULES,
-                 horizon: int = 1):
+                 horizon: int = 1, ahead_rows: tuple[str, ...] = ("stay", "fill")):
         self.agent = agent
-        self.shield = Shield(env.unwrapped, margins, rules, relax=relax, horizon=horizon)
+        self.shield = Shield(env.unwrapped, margins, rules, relax=relax, horizon=horizon,
+                             ahead_rows=ahead_rows)
 
     def act(self, obs, new_episode: bool = False):
         return self.shield.project(obs, self.agent.act(obs, new_episode), new_episode)

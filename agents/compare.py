@@ -92,7 +92,8 @@ def train_all(cfgs: dict[str, TrainConfig], out: Path) -> dict[str, Path]:
 def agent_specs(runs: dict[str, Path], cfg: TrainConfig, with_planner: bool) -> dict:
     from agents.algos import load_model
     from agents.envs import EnvFactory
-    from agents.evaluate import PolicyAgent, planner_agent
+    from agents.evaluate import planner_agent
+    from agents.policy_agent import PolicyAgent
     from excav_gym.shield import ShieldedAgent
 
     def env_for(kind):
@@ -143,7 +144,7 @@ def summary(per_seed: list[dict], planner_rows: list[dict]) -> list[dict]:
                        for k in (4, 5, 7, 8)},
                     "latency_ms": float(np.mean([r["latency_ms"] for r in rs])),
                     "latency_max_ms": float(np.max([r["latency_max_ms"] for r in rs]))})
-    from agents.evaluate import PLANNER_SOLVED
+    from agents.eval_tables import PLANNER_SOLVED
 
     order = {a: i for i, a in enumerate(AGENTS)}
     tord = {t: i for i, t in enumerate((*KINDS, "held-out shapes", PLANNER_SOLVED, "all"))}
@@ -154,7 +155,7 @@ def pool_results(paths: list[Path]) -> tuple[list[dict], list[dict]]:
     """:func:`summary` over earlier runs' per-seed ``results.json`` (one training seed each,
     the planner's rows included): ``(rows, planner_rows)``. The planner's rows must agree
     across the files (the same tasks and planner episodes), else a one-line ``ValueError``."""
-    from agents.evaluate import PLANNER_SOLVED, planner_solved_rows
+    from agents.eval_tables import PLANNER_SOLVED, planner_solved_rows
 
     planner_rows, per_seed = None, []
     for path in paths:
@@ -189,7 +190,7 @@ COLS = (("terrain", "terrain"), ("agent", "agent"), ("seeds", "seeds"), ("episod
 
 def write_comparison(out: Path, title: str, meta: dict, rows: list[dict]) -> str:
     """``out/comparison.json`` and ``comparison.md`` (atomic); returns the Markdown table."""
-    from agents.evaluate import markdown
+    from agents.eval_tables import markdown
     from excav_gym.fileio import write_json_atomic, write_text_atomic
 
     out.mkdir(parents=True, exist_ok=True)
@@ -201,13 +202,8 @@ def write_comparison(out: Path, title: str, meta: dict, rows: list[dict]) -> str
 
 
 def main(argv=None) -> int:
-    from agents.evaluate import (
-        PLANNER_SOLVED,
-        evaluate_agents,
-        file_digest,
-        planner_solved_rows,
-        write_results,
-    )
+    from agents.eval_tables import PLANNER_SOLVED, planner_solved_rows, write_results
+    from agents.evaluate import evaluate_agents, file_digest
 
     p = argparse.ArgumentParser(prog="python -m agents.compare", description=__doc__.split("\n")[0])
     p.add_argument("--out", type=Path, required=True)
@@ -256,7 +252,8 @@ def main(argv=None) -> int:
         base = dataclasses.replace(base, timesteps=a.timesteps)
     planner_rows, planner_eps = None, None
     if a.planner_from is not None:
-        from agents.evaluate import agent_rows, planner_episodes_from
+        from agents.eval_tables import agent_rows
+        from agents.planner_episodes import planner_episodes_from
 
         try:
             planner_eps = planner_episodes_from(a.planner_from, kinds, a.episodes,
@@ -278,7 +275,7 @@ def main(argv=None) -> int:
                               log=a.out / f"seed{seed}" / "evaluation" / "episodes.jsonl",
                               log_key=key)
         if planner_eps is not None:  # the taken episodes must be this run's task draws
-            from agents.evaluate import check_same_tasks
+            from agents.planner_episodes import check_same_tasks
 
             unchecked = check_same_tasks(planner_eps, res["episodes"])
             if unchecked:

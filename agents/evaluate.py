@@ -1,7 +1,8 @@
-"""Policy versus planner on the same seeded tasks; tables (Markdown, JSON) and plots.
+"""Policy versus planner on the same seeded tasks (the tables: :mod:`agents.eval_tables`;
+the planner's episodes reused from earlier files: :mod:`agents.planner_episodes`).
 
 An *agent* here is anything with ``act(obs, new_episode) -> action`` bound to an
-environment: :class:`PolicyAgent` (an SB3 model, deterministic, optionally inside the
+environment: :class:`~agents.policy_agent.PolicyAgent` (an SB3 model, deterministic, optionally inside the
 residual wrapper) or the :class:`~agents.expert.PlannerExpert` itself. Every agent runs
 task ``i`` of terrain kind ``k`` as ``env(k).reset(seed=eval.seed + i)``, so all agents
 see identical terrains, soils, targets and starts; kinds outside the training terrains
@@ -31,99 +32,24 @@ import time
 from pathlib import Path
 
 import numpy as np
-import torch
 
-from agents.envs import is_held_out
+from agents.eval_tables import (
+    RULES,
+    SHORT,
+    agent_rows,
+    markdown,
+    planner_solved_rows,
+    write_results,
+)
+from agents.planner_episodes import (
+    check_same_tasks,
+    planner_episodes_from,
+    planner_paths,
+    task_seeds,
+)
+from agents.policy_agent import PolicyAgent
 from agents.rollout import rollout
 from excav_gym.terrain_shapes import HELDOUT_SHAPES
-
-RULES = tuple(f"rule{k}" for k in range(1, 9))
-
-COLUMNS: tuple[tuple[str, str], ...] = (
-    ("agent", "agent"),
-    ("terrain", "terrain"),
-    ("held_out", "held out"),
-    ("episodes", "episodes"),
-    ("success_rate", "success"),
-    ("excavated_cm3", "excavated cm^3"),
-    ("target_cm3", "target cm^3"),
-    ("excavated_vs_target", "excavated / target"),
-    ("kbf", "K_bf"),
-    ("kbf_in_band", "K_bf in band"),
-    ("cycle_time_s", "cycle s"),
-    ("joint_path_rad", "joint path rad"),
-    ("mean_cost", "cost / episode"),
-    *((f"cost_{r}", f"cost {r}") for r in RULES),
-    ("latency_ms", "ms / action"),
-    ("latency_max_ms", "max ms / action"),
-)
-"""(key, Markdown header) of every column of the comparison table, in order."""
-
-
-class PolicyAgent:
-    """A deterministic SB3 policy as an agent, run as a deployed controller would run it.
-
-    ``backend="numpy"`` (default): the policy network copied into numpy
-    (:class:`~agents.inference.NumpyPolicy`, the same action as ``model.predict(obs,
-    deterministic=True)`` to float32 rounding); ``"torch"``: the SB3 network itself under
-    ``torch.inference_mode`` (one observation, without SB3's per-call input checks). In a
-    :class:`~agents.residual.ResidualExpert` env the expert's time counts as decision time
-    too (:meth:`extra_time`)."""
-
-    def __init__(self, model, env, name: str = "policy", backend: str = "numpy"):
-        if backend not in BACKENDS:
-            raise ValueError(f"unknown inference backend {backend!r}; allowed: "
-                             f"{', '.join(BACKENDS)}")
-        self.model, self.env, self.name, self.backend = model, env, name, backend
-        self.act_fn = BACKENDS[backend](model)
-
-    def act(self, obs, new_episode: bool = False):
-        return self.act_fn(obs)
-
-    def extra_time(self) -> float:
-        """Decision time spent outside ``act`` (the residual wrapper's expert), s."""
-        return float(getattr(self.env, "expert_time_s", 0.0))
-
-
-def _numpy_backend(model):
-    from agents.inference import NumpyPolicy
-
-    return NumpyPolicy.from_model(model)
-
-
-def _torch_backend(model):
-    from agents.algos import algo_kind
-
-    kind = algo_kind(model)
-    net = _deterministic_net(model)
-    space = model.action_space
-    low, high = space.low, space.high
-
-    def act(obs):
-        with torch.inference_mode():
-            x = torch.as_tensor(np.asarray(obs, dtype=np.float32)).unsqueeze(0)
-            a = net(x)[0].numpy()
-        if kind != "ppo":  # squashed to [-1, 1]: unscale like SB3
-            return low + (a + 1.0) * 0.5 * (high - low)
-        return np.clip(a, low, high)
-
-    return act
-
-
-BACKENDS = {"numpy": _numpy_backend, "torch": _torch_backend}
-"""Inference backend name -> ``model -> (obs -> action)``."""
-
-
-def _deterministic_net(model):
-    from agents.algos import algo_kind
-
-    kind = algo_kind(model)
-    model.policy.set_training_mode(False)  # CrossQ's BatchRenorm: running statistics
-    if kind == "sac":
-        return lambda x: model.actor(x, deterministic=True)
-    if kind == "td3":
-        return model.actor
-    return lambda x: model.policy.get_distribution(x).mode()
 
 
 def run_episode(agent, env, seed: int, record: bool = False) -> dict:
@@ -180,24 +106,6 @@ def run_episode(agent, env, seed: int, record: bool = False) -> dict:
     if record:
         out["record"] = u.episode_record()
     return out
-
-
-def summarise(episodes: list[dict], agent: str, terrain: str, held_out: bool) -> dict:
-    e = episodes
-    def m(key):
-        return float(np.mean([x[key] for x in e])) if e else float("nan")
-
-    exc, tgt = m("excavated_cm3"), m("target_cm3")
-    return {
-        "agent": agent, "terrain": terrain, "held_out": held_out, "episodes": len(e),
-        "success_rate": m("success"), "excavated_cm3": exc, "target_cm3": tgt,
-        "excavated_vs_target": float(np.mean([x["excavated_cm3"] / x["target_cm3"] for x in e])),
-        "kbf": m("kbf"), "kbf_in_band": m("kbf_in_band"), "cycle_time_s": m("cycle_time_s"),
-        "joint_path_rad": m("joint_path_rad"), "mean_cost": m("cost"),
-        **{f"cost_{r}": m(f"cost_{r}") for r in RULES},
-        "latency_ms": m("latency_ms"),
-        "latency_max_ms": float(np.max([x["latency_max_ms"] for x in e])) if e else float("nan"),
-    }
 
 
 def _logged(log: Path | None, key: str) -> dict:
@@ -271,139 +179,6 @@ def evaluate_agents(agents: dict, kinds, episodes: int, seed: int, train_kinds,
         rows += agent_rows(name, eps[name], kinds, train_kinds)
     bar.close()
     return {"rows": rows, "episodes": eps, "records": records}
-
-
-def agent_rows(name: str, episodes: list[dict], kinds, train_kinds) -> list[dict]:
-    """One agent's table rows from its episodes: one per kind (in ``kinds`` order), the
-    held-out shapes together (when some but not all episodes are on them) and all."""
-    rows = [summarise([e for e in episodes if e["terrain"] == k], name, k,
-                      is_held_out(k, train_kinds)) for k in kinds]
-    shape_eps = [e for e in episodes if e["terrain"] in HELDOUT_SHAPES]
-    if shape_eps and len(shape_eps) < len(episodes):
-        rows.append(summarise(shape_eps, name, "held-out shapes", True))
-    rows.append(summarise(episodes, name, "all", False))
-    return rows
-
-
-PLANNER_SOLVED = "held-out shapes, planner solved"
-"""The row label of :func:`planner_solved_rows`."""
-
-
-def planner_solved_rows(episodes: dict[str, list[dict]]) -> list[dict]:
-    """Per agent (the planner's first), one row over the held-out-shape tasks that the
-    planner solved (:data:`PLANNER_SOLVED`): success and cost on tasks known to be
-    feasible, beside the all-task "held-out shapes" row. Empty without planner episodes on
-    held-out shapes."""
-    plan = episodes.get("planner") or []
-    solved = {(e["terrain"], int(e["seed"])) for e in plan
-              if e["success"] and e["terrain"] in HELDOUT_SHAPES}
-    if not solved:
-        return []
-    rows = []
-    for name in sorted(episodes, key=lambda n: n != "planner"):
-        sel = [e for e in episodes[name] if (e["terrain"], int(e["seed"])) in solved]
-        if sel:
-            rows.append(summarise(sel, name, PLANNER_SOLVED, True))
-    return rows
-
-
-def planner_paths(spec) -> list[Path]:
-    """``--planner-from``'s value: one path or several, comma-separated (or a list)."""
-    if isinstance(spec, str | Path):
-        spec = [p for p in str(spec).split(",") if p]
-    return [Path(p) for p in spec]
-
-
-def planner_episodes_from(paths, kinds, episodes: int, seed: int) -> list[dict]:
-    """The planner's episodes on tasks ``seed .. seed + episodes - 1`` of every kind, taken
-    from earlier evaluations' ``results.json`` (the planner is deterministic per task:
-    rerunning it gives the same episodes). ``paths``: one file or several (comma-separated
-    or a list); a task in a later file replaces the earlier one (e.g. a rerun of the tasks
-    whose draw changed). A one-line error if any task is missing."""
-    by: dict = {}
-    for path in planner_paths(paths):
-        try:
-            got = json.loads(path.read_text())["episodes"]["planner"]
-        except (OSError, ValueError, KeyError, TypeError) as err:
-            raise ValueError(f"{path}: no planner episodes in it ({err})") from None
-        by.update({(e["terrain"], int(e["seed"])): e for e in got})
-    out = []
-    for k in kinds:
-        for i in range(seed, seed + episodes):
-            if (k, i) not in by:
-                raise ValueError(f"{', '.join(map(str, planner_paths(paths)))} has no planner "
-                                 f"episode for terrain {k!r} task seed {i}: evaluate the "
-                                 "planner with the same --episodes")
-            out.append(by[(k, i)])
-    return out
-
-
-def check_same_tasks(taken: list[dict], episodes: dict) -> int:
-    """Raise ``ValueError`` when a taken planner episode started elsewhere than this run's
-    episodes of the same ``(terrain, seed)`` (the task draw changed since); returns how
-    many taken episodes carry no start (``q0``) to compare (files from before it was kept)."""
-    start = {(e["terrain"], int(e["seed"])): e["q0"] for eps in episodes.values()
-             for e in eps if "q0" in e}
-    unchecked = 0
-    for e in taken:
-        key = (e["terrain"], int(e["seed"]))
-        if "q0" not in e:
-            unchecked += 1
-        elif key in start and not np.allclose(e["q0"], start[key], atol=1e-5):
-            raise ValueError(f"the planner episode of terrain {key[0]!r} task seed {key[1]} "
-                             f"started at q0={e['q0']}, this run's at q0={start[key]}: the "
-                             "task draw changed; rerun the planner on it (--planner "
-                             "--task-seeds) and pass that file after the old one")
-    return unchecked
-
-
-# --------------------------------------------------------------------- tables
-def _fmt(key: str, v) -> str:
-    if isinstance(v, bool):
-        return "yes" if v else ""
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if key in ("success_rate", "kbf_in_band"):
-            return f"{100 * v:.0f}%"
-        if key in ("latency_ms", "latency_max_ms"):
-            return f"{v:.3g}"
-        return f"{v:.3f}" if abs(v) < 100 else f"{v:.0f}"
-    return str(v)
-
-
-def markdown(rows: list[dict], columns=COLUMNS) -> str:
-    head = "| " + " | ".join(h for _, h in columns) + " |"
-    sep = "|" + "|".join("---" for _ in columns) + "|"
-    body = ["| " + " | ".join(_fmt(k, r.get(k, "")) for k, _ in columns) + " |" for r in rows]
-    return "\n".join([head, sep, *body])
-
-
-SHORT = (("agent", "agent"), ("terrain", "terrain"), ("held_out", "held out"),
-         ("success_rate", "success"), ("excavated_vs_target", "excav/target"), ("kbf", "K_bf"),
-         ("cycle_time_s", "cycle s"), ("joint_path_rad", "joint rad"),
-         ("mean_cost", "cost/ep"), ("latency_ms", "ms/action"))
-"""The columns printed on the terminal (the files hold all of :data:`COLUMNS`)."""
-
-
-def write_results(out_dir: Path, result: dict, meta: dict) -> dict:
-    """``results.json`` (rows, per-episode metrics, meta) and ``results.md``."""
-    from excav_gym.fileio import write_json_atomic, write_text_atomic
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    data = {"meta": meta, "columns": [k for k, _ in COLUMNS], "rows": result["rows"],
-            "episodes": result["episodes"]}
-    write_json_atomic(out_dir / "results.json", data)
-    md = [f"# Evaluation: {meta.get('title', 'policy vs planner')}", ""]
-    md += [f"- {k}: {v}" for k, v in meta.items() if k != "title"]
-    md += ["", markdown(result["rows"]), "",
-           "Success: the bucket left the soil holding > 10% of its volume, heading up, with "
-           "K_bf in the target band. Cost: the eight rules' per-step costs summed over the "
-           "episode. ms/action: wall time per decision (the planner's includes its solves).",
-           ""]
-    write_text_atomic(out_dir / "results.md", "\n".join(md))
-    return data
 
 
 # --------------------------------------------------------------------- CLI
@@ -585,16 +360,6 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
 
-
-def task_seeds(spec: str) -> list[int]:
-    """``--task-seeds`` ``"100008,100019"`` -> ``[100008, 100019]`` (integers >= 0)."""
-    try:
-        seeds = [int(x) for x in spec.split(",") if x.strip()]
-    except ValueError:
-        seeds = []
-    if not seeds or any(x < 0 for x in seeds):
-        raise ValueError(f"--task-seeds={spec!r} is invalid: comma-separated integers >= 0")
-    return seeds
 
 
 def _evaluate_planner(a, kinds) -> int:

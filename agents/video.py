@@ -91,8 +91,8 @@ def write_videos(model, kinds, seed: int, out_dir: Path, env_cfg=None, expert_cf
     expert right, on the task of ``seed``. Returns the files written."""
     from tqdm import tqdm
 
-    from agents.evaluate import PolicyAgent
     from agents.expert import PlannerExpert
+    from agents.policy_agent import PolicyAgent
 
     _imageio()  # fail before rendering anything
     out = []

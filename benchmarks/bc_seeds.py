@@ -34,7 +34,8 @@ def clone_and_evaluate(demos, algo: str, seed: int, cfg, episodes: int, eval_see
     from agents.algos import make_model
     from agents.bc import clone
     from agents.envs import EnvFactory
-    from agents.evaluate import PolicyAgent, run_episode
+    from agents.evaluate import run_episode
+    from agents.policy_agent import PolicyAgent
     from excav_gym.rules import RULES
 
     bc_cfg, kinds = cfg.bc, tuple(cfg.eval.terrains)

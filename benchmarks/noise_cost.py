@@ -38,7 +38,7 @@ def run(run_dir: Path, kinds: list[str], noises: list[float], episodes: int,
     from agents.algos import load_model
     from agents.config import load
     from agents.envs import EnvFactory
-    from agents.evaluate import PolicyAgent
+    from agents.policy_agent import PolicyAgent
     from agents.rollout import rollout
 
     cfg = load(run_dir / "config.yaml")

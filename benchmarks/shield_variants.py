@@ -66,7 +66,8 @@ def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
     from agents.algos import load_model
     from agents.config import load
     from agents.envs import EnvFactory
-    from agents.evaluate import PolicyAgent, run_episode
+    from agents.evaluate import run_episode
+    from agents.policy_agent import PolicyAgent
     from excav_gym.shield import ShieldedAgent
 
     cfg = load(run_dir / "config.yaml")

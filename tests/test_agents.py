@@ -401,7 +401,7 @@ def test_checkpoints_atomic_and_validated(tmp_path):
 @pytest.mark.parametrize("algo", ["sac", "td3", "ppo"])
 def test_policy_agent_acts_like_sb3_predict(algo, backend):
     from agents.algos import make_model
-    from agents.evaluate import PolicyAgent
+    from agents.policy_agent import PolicyAgent
 
     env = BoxEnv(low=0.0, high=2.0)
     extra = {"n_steps": 64, "batch_size": 64} if algo == "ppo" else {"buffer_size": 100}
@@ -416,7 +416,7 @@ def test_policy_agent_acts_like_sb3_predict(algo, backend):
 
 def test_policy_agent_rejects_an_unknown_backend():
     from agents.algos import make_model
-    from agents.evaluate import PolicyAgent
+    from agents.policy_agent import PolicyAgent
 
     env = BoxEnv()
     model = make_model("td3", env, 0, warm=True, overrides={"buffer_size": 100})
@@ -425,6 +425,7 @@ def test_policy_agent_rejects_an_unknown_backend():
 
 
 def test_evaluation_table_has_every_column(tmp_path):
+    from agents import eval_tables as tab
     from agents import evaluate as ev
 
     class Still:
@@ -434,17 +435,17 @@ def test_evaluation_table_has_every_column(tmp_path):
     agents = {"still": (lambda env: Still(), lambda kind: make_env((kind,)))}
     res = ev.evaluate_agents(agents, ("flat", "random"), 1, 7, ("flat",), record=1,
                              progress=False)
-    keys = [k for k, _ in ev.COLUMNS]
+    keys = [k for k, _ in tab.COLUMNS]
     for row in res["rows"]:
         assert set(keys) <= set(row)
     assert [r["terrain"] for r in res["rows"]] == ["flat", "random", "all"]
     assert [r["held_out"] for r in res["rows"]] == [False, True, False]
     assert res["rows"][0]["success_rate"] == 0.0 and res["rows"][0]["latency_ms"] > 0
-    md = ev.markdown(res["rows"])
+    md = tab.markdown(res["rows"])
     header = md.splitlines()[0]
-    for _, h in ev.COLUMNS:
+    for _, h in tab.COLUMNS:
         assert f" {h} " in header
-    data = ev.write_results(tmp_path, res, {"title": "t"})
+    data = tab.write_results(tmp_path, res, {"title": "t"})
     assert (tmp_path / "results.json").is_file() and (tmp_path / "results.md").is_file()
     assert data["columns"] == keys
     from agents import plots

@@ -63,7 +63,8 @@ def _ep(terrain, seed, cost, success=True):
 def test_planner_episodes_are_reused_from_an_earlier_evaluation(tmp_path) -> None:
     import json
 
-    from agents.evaluate import agent_rows, planner_episodes_from
+    from agents.eval_tables import agent_rows
+    from agents.planner_episodes import planner_episodes_from
 
     eps = [_ep(k, 100 + i, 0.01 * i) for k in ("flat", "mound", "steep") for i in range(3)]
     path = tmp_path / "results.json"
@@ -85,7 +86,7 @@ def test_planner_episodes_are_reused_from_an_earlier_evaluation(tmp_path) -> Non
 def test_a_later_planner_file_replaces_its_tasks_and_a_changed_draw_is_refused(tmp_path) -> None:
     import json
 
-    from agents.evaluate import check_same_tasks, planner_episodes_from, task_seeds
+    from agents.planner_episodes import check_same_tasks, planner_episodes_from, task_seeds
 
     old = [{**_ep("steep", 100 + i, 1.0), "q0": [0.0, -1.0, 2.0, 3.0]} for i in range(3)]
     new = [{**_ep("steep", 101, 0.5), "q0": [0.0, -1.2, 2.1, 3.1]}]
@@ -149,7 +150,7 @@ def test_pool_results_summarises_per_seed_files_and_refuses_other_planner_rows(t
 
 
 def test_planner_solved_rows_keep_only_the_held_out_tasks_the_planner_solved() -> None:
-    from agents.evaluate import PLANNER_SOLVED, planner_solved_rows
+    from agents.eval_tables import PLANNER_SOLVED, planner_solved_rows
 
     eps = {"policy": [_ep("steep", 1, 1.0, False), _ep("steep", 2, 0.2), _ep("flat", 1, 0.0),
                       _ep("trench", 1, 0.4, False)],
@@ -169,7 +170,7 @@ def test_pool_results_adds_the_planner_solved_rows_to_older_files(tmp_path) -> N
     import json
 
     from agents.compare import pool_results
-    from agents.evaluate import PLANNER_SOLVED
+    from agents.eval_tables import PLANNER_SOLVED
 
     eps = {"policy": [_ep("steep", 1, 1.0, False), _ep("steep", 2, 0.2)],
            "planner": [_ep("steep", 1, 0.0, False), _ep("steep", 2, 0.1)]}

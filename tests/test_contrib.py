@@ -60,7 +60,7 @@ def test_bc_on_the_actor_and_numpy_copy_match_predict(algo):
     obs = np.random.default_rng(2).uniform(-1, 1, (30, 37)).astype(np.float32)
     ref = np.stack([model.predict(o, deterministic=True)[0] for o in obs])
     np.testing.assert_allclose(pol(obs), ref, atol=3e-5)
-    from agents.evaluate import PolicyAgent
+    from agents.policy_agent import PolicyAgent
 
     agent = PolicyAgent(model, BoxEnv(low=0.0, high=2.0), backend="torch")
     np.testing.assert_allclose(np.stack([agent.act(o) for o in obs]), ref, atol=3e-5)

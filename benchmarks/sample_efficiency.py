@@ -103,7 +103,7 @@ def markdown(rows: list[dict]) -> str:
                 if r["speedup_kind"] == "lower bound" else "")
         med = "" if r["median_steps_to_80"] is None else f"{r['median_steps_to_80']:.0f}"
         steps = ", ".join(str(v) if v is not None else f"not in {n}" for v, n in
-                          zip(r["steps_to_80"], r.get("timesteps", [None] * len(r["seeds"]))))
+                          zip(r["steps_to_80"], r.get("timesteps", [None] * len(r["seeds"])), strict=False))
         out.append(f"| {r['mode']} | {r['seeds']} | {steps} | {med} | {r['reached']} "
                    f"| {r['best_success']:.0%} | {r['final_success']:.0%} "
                    f"| {fmt(r['final_success_stats'], percent=True)} | {sp} | {r['wall_s']:.0f} |")

@@ -69,12 +69,16 @@ def parser(prog: str = "train.py") -> argparse.ArgumentParser:
                         "--cost-budget (agents.lagrangian)")
     p.add_argument("--cost-budget", type=float, default=None,
                    help="episode rule-cost budget of --constraint lagrangian (default: 0.05)")
+    p.add_argument("--lagrange-cost-source", choices=("training", "deterministic"), default=None,
+                   help="the cost a dual step of --constraint lagrangian reads: the training "
+                        "episodes (default; exploration noise included) or noise-free probe "
+                        "episodes of the current policy (lagrange_probe_episodes)")
     p.add_argument("--dagger-rounds", type=int, default=None,
                    help="DAgger rounds after cloning (bc/bc+demos warm starts; default: 0), "
                         "on the training terrains (e.g. --train-terrains wide)")
     p.add_argument("--train-terrains", default=None,
                    help="comma-separated training kinds (flat,slope,random) or 'wide' "
-                        "(excav_gym.terrain_shapes; default: flat,slope)")
+                        "(excav_gym.terrain_shapes; default: wide)")
     return p
 
 
@@ -98,7 +102,9 @@ def build_config(a: argparse.Namespace):
     over: dict = {k: v for k, v in (("algo", a.algo), ("warmstart", a.warmstart),
                                     ("timesteps", a.timesteps), ("n_envs", a.n_envs),
                                     ("seed", a.seed), ("constraint", a.constraint),
-                                    ("cost_budget", a.cost_budget)) if v is not None}
+                                    ("cost_budget", a.cost_budget),
+                                    ("lagrange_cost_source", a.lagrange_cost_source))
+                  if v is not None}
     if a.dagger_rounds is not None:
         int_min("--dagger-rounds", a.dagger_rounds, 0)
         over["bc"] = {"dagger_rounds": a.dagger_rounds}

@@ -249,7 +249,10 @@ class TrainConfig:
     starts at ``cost_penalty`` and is adapted by dual ascent so that the mean episode cost
     stays under ``cost_budget``: ``lambda <- clip(lambda + lagrange_lr * (cost -
     cost_budget), 0, lagrange_max)`` every ``lagrange_update_episodes`` training
-    episodes; :mod:`agents.lagrangian`);
+    episodes; :mod:`agents.lagrangian`); ``lagrange_cost_source``: the cost of that step,
+    ``training`` (those training episodes, exploration noise included) or
+    ``deterministic`` (``lagrange_probe_episodes`` noise-free episodes of the current
+    policy on the training terrains, their env steps counted apart);
     ``algo_kwargs``: SB3 constructor overrides; ``expert``: the planner expert (demos,
     DAgger, residual, the evaluation's planner); ``env``: the environment of training,
     evaluation and demonstrations (its ``task.terrain_weights`` are replaced by the kinds
@@ -273,6 +276,8 @@ class TrainConfig:
     lagrange_lr: float = 10.0
     lagrange_update_episodes: int = 4
     lagrange_max: float = 100.0
+    lagrange_cost_source: str = "training"
+    lagrange_probe_episodes: int = 4
     algo_kwargs: dict[str, Any] = field(default_factory=dict)
     expert: ExpertConfig = field(default_factory=ExpertConfig)
     demos: DemoConfig = field(default_factory=DemoConfig)
@@ -299,9 +304,11 @@ class TrainConfig:
         interval("td3_noise", self.td3_noise, 0.0, 1.0)
         interval("td3_noise_steps", self.td3_noise_steps, 1.0, 1000.0)
         nonneg("cost_penalty", self.cost_penalty)
-        from agents.lagrangian import CONSTRAINTS
+        from agents.lagrangian import CONSTRAINTS, COST_SOURCES
 
         one_of("constraint", self.constraint, CONSTRAINTS)
+        one_of("lagrange_cost_source", self.lagrange_cost_source, COST_SOURCES)
+        int_min("lagrange_probe_episodes", self.lagrange_probe_episodes, 1)
         nonneg("cost_budget", self.cost_budget)
         positive("lagrange_lr", self.lagrange_lr)
         int_min("lagrange_update_episodes", self.lagrange_update_episodes, 1)

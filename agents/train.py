@@ -177,6 +177,25 @@ class CurveEvaluator:
                 "mean_kbf": float(np.mean(kbf)), "episodes": len(self.seeds)}
 
 
+PROBE_SEED_OFFSET = 300_000
+"""Task seeds of the Lagrangian's noise-free probe: ``eval.seed + this + k`` (apart from the
+curve's ``+ 50_000`` and the evaluation's own)."""
+
+
+def _cost_probe(cfg: TrainConfig):
+    """The Lagrangian's :class:`~agents.lagrangian.CostProbe` (``None``: the training
+    episodes' cost, ``lagrange_cost_source: training``)."""
+    if cfg.lagrange_cost_source != "deterministic":
+        return None
+    from agents.envs import EnvFactory
+    from agents.lagrangian import CostProbe
+
+    residual = cfg.residual_scale if cfg.warmstart == "residual" else None
+    factory = EnvFactory(tuple(cfg.train_terrains), residual, cfg.expert, env=cfg.env)
+    return CostProbe(factory, cfg.lagrange_probe_episodes,
+                     cfg.eval.seed + PROBE_SEED_OFFSET + 10_000 * cfg.seed)
+
+
 def configure_logger(model, run_dir: Path, session: int) -> list[str]:
     from stable_baselines3.common.logger import configure
 
@@ -346,7 +365,7 @@ def _learn(plan: Plan, model, venv, demos, curve_points) -> int:
 
         cbs.append(LagrangeMultiplier(cfg.cost_penalty, cfg.cost_budget, cfg.lagrange_lr,
                                       cfg.lagrange_update_episodes, cfg.lagrange_max,
-                                      run_dir / "lagrangian.json"))
+                                      run_dir / "lagrangian.json", probe=_cost_probe(cfg)))
     b = cfg.bc
     if cfg.algo in OFF_POLICY and cfg.warmstart != "none":
         alpha = b.reg_alpha if demos is not None else 0.0

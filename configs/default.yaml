@@ -19,6 +19,8 @@ cost_budget: 0.05
 lagrange_lr: 10.0
 lagrange_update_episodes: 4
 lagrange_max: 100.0
+lagrange_cost_source: training
+lagrange_probe_episodes: 4
 algo_kwargs: {}
 # the planner expert (agents.config.ExpertConfig): demonstrations, DAgger labels,
 # the residual mode and the evaluation's planner

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from gymnasium import spaces
 
-from agents.lagrangian import LagrangeMultiplier, dual_step
+from agents.lagrangian import CostProbe, LagrangeMultiplier, dual_step
 from excav_gym.wrappers import AdaptiveCostPenalty
 
 
@@ -53,7 +53,7 @@ def test_adaptive_wrapper_penalises_with_the_set_multiplier() -> None:
         env.set_lambda(-1.0)
 
 
-def _learn(tmp_path, cost: float, lam0: float, vec: str = "dummy"):
+def _learn(tmp_path, cost: float, lam0: float, vec: str = "dummy", probe=None):
     from stable_baselines3 import PPO
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.monitor import Monitor
@@ -65,7 +65,7 @@ def _learn(tmp_path, cost: float, lam0: float, vec: str = "dummy"):
                 policy_kwargs={"net_arch": [8]})
     model.set_logger(configure(str(tmp_path / "log"), ["csv"]))
     cb = LagrangeMultiplier(lam0, budget=0.5, lr=0.5, update_episodes=2, lam_max=50.0,
-                            path=tmp_path / "lagrangian.json")
+                            path=tmp_path / "lagrangian.json", probe=probe)
     model.learn(total_timesteps=200, callback=cb)
     lams = venv.env_method("get_lambda")
     venv.close()
@@ -94,6 +94,54 @@ def test_multiplier_falls_to_zero_when_cost_is_under_budget(tmp_path) -> None:
     assert cb.lam == 0.0 and lams == [0.0, 0.0]
 
 
+class ActionCostEnv(CostEnv):
+    """Cost ``|action|`` per step: zero for the deterministic policy's zero action only."""
+
+    def __init__(self):
+        super().__init__(0.0)
+        self.seeds = []
+
+    def reset(self, *, seed=None, options=None):
+        self.seeds.append(seed)
+        return super().reset(seed=seed, options=options)
+
+    def step(self, action):
+        obs, r, term, trunc, info = super().step(action)
+        return obs, r, term, trunc, {"cost": float(abs(np.asarray(action).ravel()[0]))}
+
+
+class ZeroModel:
+    def predict(self, obs, deterministic=False):
+        assert deterministic
+        return np.zeros(1, np.float32), None
+
+
+def test_cost_probe_runs_noise_free_episodes_on_fresh_seeds() -> None:
+    env = ActionCostEnv()
+    probe = CostProbe(lambda: env, episodes=3, seed=100)
+    assert probe(ZeroModel()) == (0.0, 15)
+    assert probe(ZeroModel()) == (0.0, 15)
+    assert env.seeds == [100, 101, 102, 103, 104, 105]
+    with pytest.raises(ValueError, match="probe episodes"):
+        CostProbe(lambda: env, episodes=0, seed=0)
+
+
+def test_probe_cost_drives_the_multiplier_not_the_training_cost(tmp_path) -> None:
+    # training episodes cost 1.0 > budget 0.5; the probe (deterministic episodes) costs 0:
+    # the multiplier falls, and the probe's env steps are counted apart
+    probe = CostProbe(lambda: CostEnv(0.0), episodes=2, seed=0)
+    cb, lams = _learn(tmp_path, 0.2, 2.0, probe=probe)
+    hist = json.loads((tmp_path / "lagrangian.json").read_text())
+    assert hist and all(h["episode_cost"] == 0.0 for h in hist)
+    assert all(h["training_episode_cost"] == pytest.approx(1.0) for h in hist)
+    assert [h["probe_steps"] for h in hist] == [10 * (k + 1) for k in range(len(hist))]
+    assert hist[0]["lambda"] == pytest.approx(1.75) and cb.lam < 2.0
+    assert probe.next_seed == 2 * len(hist)
+    resumed = LagrangeMultiplier(1.0, 0.5, 0.5, path=tmp_path / "lagrangian.json",
+                                 probe=CostProbe(lambda: CostEnv(0.0), 2, 0))
+    assert resumed.probe.next_seed == 2 * len(hist) and resumed.probe_steps == hist[-1]["probe_steps"]
+
+
 def test_resumed_callback_starts_from_its_last_multiplier(tmp_path) -> None:
     (tmp_path / "lagrangian.json").write_text(json.dumps([{"steps": 10, "episode_cost": 1.0,
                                                             "lambda": 7.5}]))
@@ -109,7 +157,9 @@ def test_config_and_cli_select_the_constraint() -> None:
     assert TrainConfig().constraint == "penalty"  # the default job keeps the fixed penalty
     c = build_config(parser().parse_args(["--constraint", "lagrangian", "--cost-budget", "0.1"]))
     assert c.constraint == "lagrangian" and c.cost_budget == 0.1
-    for bad in ({"constraint": "barrier"}, {"cost_budget": -1.0}, {"lagrange_lr": 0.0}):
+    assert TrainConfig().lagrange_cost_source == "training"
+    for bad in ({"constraint": "barrier"}, {"cost_budget": -1.0}, {"lagrange_lr": 0.0},
+                {"lagrange_cost_source": "noisy"}, {"lagrange_probe_episodes": 0}):
         with pytest.raises(ValueError):
             TrainConfig(**bad)
     env = EnvFactory(("flat",), cost_penalty=2.0, adaptive=True)()
@@ -143,5 +193,20 @@ def test_train_py_lagrangian_run_logs_the_multiplier(tmp_path) -> None:
     assert execute(prepare(cfg, run, False), evaluate=False) == 0
     hist = json.loads((run / "lagrangian.json").read_text())
     assert hist and all(h["lambda"] >= 5.0 for h in hist)  # budget 0: it never falls
+    assert all("probe_steps" not in h for h in hist)
     header = (run / "logs" / "session0" / "progress.csv").read_text().splitlines()[0]
     assert "lagrangian/lambda" in header and "lagrangian/episode_cost" in header
+
+
+def test_train_py_lagrangian_run_with_the_deterministic_probe(tmp_path) -> None:
+    from agents.config import load
+    from agents.train import execute, prepare
+
+    (tmp_path / "c.yaml").write_text(TINY + "lagrange_cost_source: deterministic\n"
+                                     "lagrange_probe_episodes: 1\n")
+    cfg = load(tmp_path / "c.yaml")
+    run = tmp_path / "run"
+    assert execute(prepare(cfg, run, False), evaluate=False) == 0
+    hist = json.loads((run / "lagrangian.json").read_text())
+    assert hist and all(h["probe_steps"] > 0 and "training_episode_cost" in h for h in hist)
+    assert np.all(np.diff([h["probe_steps"] for h in hist]) > 0)

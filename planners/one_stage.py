@@ -217,13 +217,15 @@ def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, ch
     round's result, up to :data:`REFINE_ROUNDS` times; where no failure has a place on the
     path (an end rule), once with twice the samples per segment. Where the dense check's
     K_bf fails, the next round shifts the optimizer's K_bf by the difference between the
-    two (``Setting.kbf_bias``). Returns the best result (passing, else least violating) as
+    two (``Setting.kbf_bias``). A round that returns its own start ends the refinement.
+    Returns the best result (passing, else least violating) as
     ``(x, iterations, optimizer_ok, check, message)``.
     """
     checker = check_setting(setting, req)
     seg, tau = np.zeros(0, dtype=int), np.zeros(0)
     it, ok, best = 0, True, (x, True, chk, msg)
     for _ in range(REFINE_ROUNDS):
+        x_start = x
         q, dt = layout.split(x)
         _, sampler = spline_sampler(setting.swing, req.robot, q, dt)
         s_new, t_new = violating_fractions(checker, sampler, dt)
@@ -254,6 +256,10 @@ def refine(req: PlanRequest, setting: Setting, layout: Layout, x: np.ndarray, ch
         if chk.ok or chk.max_violation < best[2].max_violation:
             best = (x, ok, chk, msg)
         if chk.ok or not ok or doubled:
+            break
+        if np.array_equal(x, x_start):
+            # the round returned its own start: the next would add the same failing samples
+            # again to the same point (measured: 79 iterations each for nothing, twice)
             break
     x, ok, chk, msg = best
     return x, it, ok, chk, msg

@@ -140,3 +140,25 @@ def test_skip_leaves_out_the_named_constraints() -> None:
     everything = tuple(c.name for c in CONSTRAINTS)
     assert violating_samples(chk, sampler, float(dt.sum())).size > 0
     assert violating_samples(chk, sampler, float(dt.sum()), skip=everything).size == 0
+
+
+def test_refinement_stops_when_a_round_returns_its_own_start(monkeypatch) -> None:
+    """A round that gives back its start would be repeated unchanged (the same failing
+    samples added to the same point): the refinement ends there, with that start."""
+    import planners.one_stage as one_stage
+    from planners.one_stage import _check_x, refine
+
+    req, setting, layout, x = _case(0)
+    chk = _check_x(check_setting(setting, req), req, layout, x)
+    assert not chk.ok  # an initial trajectory: the dense check fails somewhere located
+    calls = []
+
+    def stuck(req_, setting_, layout_, x0, per_segment, **kw):
+        calls.append(kw.get("extra"))
+        return np.array(x0), 7, True, "converged"
+
+    monkeypatch.setattr(one_stage, "optimise", stuck)
+    x2, it, ok, chk2, _ = refine(req, setting, layout, x, chk, "start")
+    assert len(calls) == 1 and it == 7 and ok
+    np.testing.assert_array_equal(x2, x)
+    assert chk2.max_violation == pytest.approx(chk.max_violation)

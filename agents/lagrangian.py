@@ -17,7 +17,8 @@ Off-policy learners (SAC, TD3) keep transitions in their replay buffer with the
 penalised reward of the multiplier at collection time (the penalty is not re-weighted
 on replay: no separate cost critic); on-policy PPO sees the current multiplier.
 
-Where the cost of a dual step comes from (``cost_source``, :data:`COST_SOURCES`):
+Where the cost of a dual step comes from (``TrainConfig.lagrange_cost_source``,
+:data:`COST_SOURCES`):
 ``training``, the finished training episodes themselves (exploration noise included:
 TD3's white noise alone costs 1.7-2.5 per episode on flat/slope, so that multiplier
 measures the noise more than the policy, ``benchmarks/noise_cost.py``); ``deterministic``,

@@ -178,8 +178,8 @@ class CurveEvaluator:
 
 
 PROBE_SEED_OFFSET = 300_000
-"""Task seeds of the Lagrangian's noise-free probe: ``eval.seed + this + k`` (apart from the
-curve's ``+ 50_000`` and the evaluation's own)."""
+"""Task seeds of the Lagrangian's noise-free probe: ``eval.seed + this + 10_000 * seed + k``
+(apart from the curve's ``+ 50_000`` and the evaluation's own)."""
 
 
 def _cost_probe(cfg: TrainConfig):

@@ -5,7 +5,8 @@
     python -m agents.trench_train ...            (the same)
 
 One env step is one dig cycle (a semi-MDP), so ``timesteps`` counts cycles. The job
-(:class:`TrenchTrainConfig`, frozen; ``configs/trench.yaml`` writes the defaults out):
+(:class:`agents.trench_config.TrenchTrainConfig`, frozen; ``configs/trench.yaml``
+writes the defaults out):
 
 1. the run folder as ``train.py``'s dig job writes it: ``config.yaml`` (the resolved
    configuration, readable by ``--config``), ``command.txt``/``command.json``,
@@ -13,10 +14,11 @@ One env step is one dig cycle (a semi-MDP), so ``timesteps`` counts cycles. The 
    ``monitor/`` (per training episode: return, cycles, success);
 2. warm start (``bc``, ``bc+demos``): ``demo_episodes`` episodes of the paper's
    procedure (:class:`agents.trench_policy.PaperProcedure`) on the training terrains
-   (reset seeds ``demo_seed + i``), saved as ``demos.npz``; the actor is cloned on the
-   procedure's actions (:func:`agents.bc.clone`, :class:`agents.config.BCConfig`
-   ``bc``), ``bc+demos`` also puts the transitions in the SAC/TD3 replay buffer and fits
-   the critic on them (``bc.critic_steps``); ``warmstart.json``, ``warmstart_model.zip``;
+   (reset seeds ``demo_seed + i``; :mod:`agents.trench_demos`), saved as ``demos.npz``;
+   the actor is cloned on the procedure's actions (:func:`agents.bc.clone`,
+   :class:`agents.config.BCConfig` ``bc``), ``bc+demos`` also puts the transitions in the
+   SAC/TD3 replay buffer and fits the critic on them (``bc.critic_steps``);
+   ``warmstart.json``, ``warmstart_model.zip``;
 3. RL for ``timesteps`` cycles (SAC/TD3: the actor's step frozen for
    ``bc.freeze_steps`` cycles, then at ``bc.actor_lr_scale`` x the learning rate:
    :class:`agents.callbacks.ActorGuard`); every ``eval_every`` cycles a learning-curve
@@ -49,131 +51,27 @@ import platform
 import shutil
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
-from agents.config import BCConfig
-from excav_gym.config_loader import from_dict, load_yaml, merge, to_dict
-from excav_gym.envs.trench_cycle import TRENCH_KINDS, TrenchConfig
+from agents.trench_config import (
+    ALGO_DEFAULTS,
+    ENV_ID,
+    TERRAINS,
+    TRENCH_ALGOS,
+    TRENCH_WARM_STARTS,
+    TrenchTrainConfig,
+    dump,
+    load_config,
+    make_env,
+)
+from agents.trench_demos import collect_demos, load_demos
+from excav_gym.config_loader import from_dict, merge, to_dict
+from excav_gym.envs.trench_cycle import TrenchConfig
 from excav_gym.fileio import write_json_atomic, write_text_atomic
-from excav_gym.validate import int_min, one_of
-
-ENV_ID = "ExcavGym/UR5Trench-v0"
-TRENCH_ALGOS = ("sac", "td3", "ppo")
-TRENCH_WARM_STARTS = ("none", "bc", "bc+demos")
-TERRAINS = ("train", *TRENCH_KINDS)
-DEPLOY = ("best", "final")
-
-ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
-    # one gradient step per cycle costs ~10 ms against ~0.5-3 s of simulation per cycle
-    "sac": {"buffer_size": 50_000, "batch_size": 128, "gradient_steps": 2},
-    "td3": {"buffer_size": 50_000, "batch_size": 128, "gradient_steps": 2},
-    # episodes are 1-12 cycles: short rollouts, so a few thousand cycles give updates
-    "ppo": {"n_steps": 128, "batch_size": 64, "n_epochs": 10},
-}
-"""The trench job's overrides of :data:`agents.algos.DEFAULTS` (``algo_kwargs`` wins)."""
-
-
-def _bc_defaults() -> BCConfig:
-    # anchor: a trust region to the cloned actor on replay states; without it (0) SAC drifted
-    # off the clone within 300 cycles (training-episode success 60-90 % -> 20-50 %)
-    return BCConfig(epochs=300, batch_size=64, critic_steps=300, reg_alpha=0.0,
-                    freeze_steps=100, actor_lr_scale=0.3, anchor=10.0)
-
-
-TRAIN_W_COST = 0.5
-"""The trench job's ``TrenchConfig.w_cost`` (reward per unit of a cycle's rule cost): a
-cycle of cost 2 (a bad dig) is as bad as an infeasible request; the env's default is 0."""
-
-
-def _env_defaults() -> TrenchConfig:
-    return TrenchConfig(objective="length", w_cost=TRAIN_W_COST)
-
-
-@dataclass(frozen=True)
-class TrenchTrainConfig:
-    """One trench-scheduler run (``timesteps``, ``checkpoint_every``, ``eval_every``:
-    dig cycles). ``terrain``: what training draws (``train``: flat, slope, bumps; or one
-    kind); ``runway``: the procedure's (demonstrations); ``demos_file``: a ``demos.npz``
-    of an earlier trench run instead of collecting (``--demos``); ``algo_kwargs``: SB3
-    constructor overrides; ``env``: the UR5Trench-v0 configuration."""
-
-    algo: str = "sac"
-    warmstart: str = "bc+demos"
-    timesteps: int = 800
-    seed: int = 0
-    terrain: str = "train"
-    checkpoint_every: int = 250
-    demo_episodes: int = 20
-    demo_seed: int = 5000
-    demos_file: str | None = None
-    runway: float = 0.2
-    eval_every: int = 200
-    curve_episodes: int = 12
-    curve_seed: int = 7000
-    deploy: str = "best"
-    algo_kwargs: dict[str, Any] = field(default_factory=dict)
-    bc: BCConfig = field(default_factory=_bc_defaults)
-    env: TrenchConfig = field(default_factory=_env_defaults)
-
-    def __post_init__(self) -> None:
-        from agents.algos import check_kwargs
-
-        one_of("algo", self.algo, TRENCH_ALGOS)
-        one_of("warmstart", self.warmstart, TRENCH_WARM_STARTS)
-        if self.warmstart == "bc+demos" and self.algo == "ppo":
-            raise ValueError("warmstart='bc+demos' needs an off-policy algorithm (sac, td3), "
-                             "not 'ppo': use 'bc'")
-        int_min("timesteps", self.timesteps, 1, "a positive number of dig cycles")
-        int_min("seed", self.seed, 0)
-        one_of("terrain", self.terrain, TERRAINS)
-        int_min("checkpoint_every", self.checkpoint_every, 1)
-        int_min("demo_episodes", self.demo_episodes, 1)
-        int_min("demo_seed", self.demo_seed, 0)
-        if self.demos_file is not None and self.needs_demos and not Path(self.demos_file).is_file():
-            raise ValueError(f"demonstration file {self.demos_file} does not exist")
-        int_min("eval_every", self.eval_every, 0)
-        int_min("curve_episodes", self.curve_episodes, 1)
-        int_min("curve_seed", self.curve_seed, 0)
-        one_of("deploy", self.deploy, DEPLOY)
-        if not isinstance(self.algo_kwargs, dict):
-            raise ValueError("algo_kwargs must be a mapping of SB3 constructor arguments")
-        check_kwargs(self.algo, self.algo_kwargs)
-        for name, cls in (("bc", BCConfig), ("env", TrenchConfig)):
-            if not isinstance(getattr(self, name), cls):
-                raise ValueError(f"{name} must be a {cls.__name__}")
-
-    @property
-    def needs_demos(self) -> bool:
-        return self.warmstart != "none"
-
-
-def load_config(path: str | Path | None) -> TrenchTrainConfig:
-    """``path`` (YAML) over the defaults; ``ValueError`` naming a bad file or key."""
-    return load_yaml(TrenchTrainConfig, path)
-
-
-def dump(cfg: TrenchTrainConfig) -> str:
-    import yaml
-
-    class _Dumper(yaml.SafeDumper):
-        pass
-
-    _Dumper.add_representer(
-        list, lambda d, v: d.represent_sequence("tag:yaml.org,2002:seq", v, flow_style=True))
-    return yaml.dump(to_dict(cfg), Dumper=_Dumper, sort_keys=False, width=100)
-
-
-# --------------------------------------------------------------------- environments
-def make_env(cfg: TrenchTrainConfig, terrain: str | None = None):
-    import gymnasium as gym
-
-    import excav_gym  # noqa: F401
-
-    return gym.make(ENV_ID, terrain=terrain or cfg.terrain, config=cfg.env)
+from excav_gym.validate import int_min
 
 
 @dataclass(frozen=True)
@@ -196,71 +94,6 @@ def make_vec_env(cfg: TrenchTrainConfig, run_dir: Path):
     venv = DummyVecEnv([_Monitored(cfg, str(run_dir / "monitor" / "env0"))])
     venv.seed(cfg.seed)
     return venv
-
-
-# --------------------------------------------------------------------- demonstrations
-def collect_demos(cfg: TrenchTrainConfig, say=print):
-    """``demo_episodes`` episodes of the paper's procedure -> an :class:`agents.demos.DemoSet`
-    (labels = the procedure's actions)."""
-    from agents.demos import DemoSet
-    from agents.trench_policy import PaperProcedure
-
-    env = make_env(cfg)
-    pol = PaperProcedure(env, runway=cfg.runway)
-    rows: dict[str, list] = {k: [] for k in ("obs", "next_obs", "actions", "rewards", "dones",
-                                             "terminals", "episode")}
-    seeds, succ, kbf, ret = [], [], [], []
-    for i in range(cfg.demo_episodes):
-        seed = cfg.demo_seed + i
-        obs, _ = env.reset(seed=seed)
-        total, ks = 0.0, []
-        while True:
-            a, _ = pol.predict(obs)
-            nxt, r, term, trunc, info = env.step(a)
-            for k, v in (("obs", obs), ("next_obs", nxt), ("actions", a), ("rewards", r),
-                         ("dones", term or trunc), ("terminals", term), ("episode", i)):
-                rows[k].append(v)
-            total += r
-            ks.append(info["kbf_request"])
-            obs = nxt
-            if term or trunc:
-                break
-        seeds.append(seed)
-        succ.append(bool(info["is_success"]))
-        kbf.append(float(np.mean(ks)))
-        ret.append(total)
-        say(f"procedure episode {i + 1}/{cfg.demo_episodes} (seed {seed}): "
-            f"{info['cycles']} cycles, success {info['is_success']}")
-    env.close()
-    act = np.asarray(rows["actions"], dtype=np.float32)
-    return DemoSet(
-        obs=np.asarray(rows["obs"], np.float32), next_obs=np.asarray(rows["next_obs"], np.float32),
-        actions=act, labels=act.copy(), rewards=np.asarray(rows["rewards"], np.float32),
-        dones=np.asarray(rows["dones"], bool), terminals=np.asarray(rows["terminals"], bool),
-        episode=np.asarray(rows["episode"], np.int64),
-        episode_seeds=np.asarray(seeds, np.int64), episode_success=np.asarray(succ, bool),
-        episode_kbf=np.asarray(kbf, np.float64), episode_return=np.asarray(ret, np.float64),
-        attempted=cfg.demo_episodes, env_steps=len(act))
-
-
-def load_demos(path: Path):
-    """A ``demos.npz`` this job wrote (2-D actions; :func:`agents.demos.load` checks the
-    dig job's 4-D ones)."""
-    import zipfile
-
-    from agents.demos import ARRAYS, EPISODE_ARRAYS, DemoSet
-
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: np.asarray(z[k]) for k in ARRAYS + EPISODE_ARRAYS}
-            d = DemoSet(**data, attempted=int(z["attempted"]), env_steps=int(z["env_steps"]))
-    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile) as err:
-        raise ValueError(f"demonstration file {path} is corrupt or not a trench run's: "
-                         f"{err}") from None
-    if d.actions.ndim != 2 or d.actions.shape[1] != 2:
-        raise ValueError(f"demonstration file {path} holds {d.actions.shape[1:]} actions, "
-                         "not the trench env's 2")
-    return d
 
 
 # --------------------------------------------------------------------- learning curve
@@ -569,8 +402,7 @@ def main(argv: list[str] | None = None, prog: str = "train.py --env trench") -> 
     return execute(plan)
 
 
-__all__ = ["TrenchTrainConfig", "build_config", "collect_demos", "execute", "load_config",
-           "main", "parser", "prepare"]
+__all__ = ["build_config", "execute", "main", "parser", "prepare", "selection_key"]
 
 if __name__ == "__main__":
     raise SystemExit(main(prog="python -m agents.trench_train"))

@@ -15,7 +15,7 @@ import yaml
 
 from agents.cli import JOBS
 from agents.cli import main as train_main
-from agents.trench_train import TrenchTrainConfig, load_config
+from agents.trench_config import TrenchTrainConfig, load_config
 
 
 def _tiny(tmp_path, **over):

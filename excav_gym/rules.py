@@ -10,7 +10,10 @@ Planar conventions: ``(r, z)`` with ``r`` away from the robot; ``cross(a, b) =
 a_r b_z - a_z b_r`` (> 0: ``b`` is counter-clockwise of ``a``); interior normal
 ``n_int(h) = (h_z, -h_r)`` so ``t . n_int(h) = cross(t, h)``; terrain normal
 ``n = (-H', 1) / sqrt(1 + H'^2)`` with ``H'`` the surface slope along ``r``. In the
-Jacobians the terrain normal is held constant (exact on planar terrain).
+Jacobians the terrain normal is held constant: exact inside every grid cell on a swing-0
+digging plane (the terrain is bilinear, so ``H'`` along world ``x`` is constant in a cell;
+it jumps at cell borders), which is every task's plane; on a swung plane the bilinear
+cross term ``2 sin cos d2H/dxdy`` is left out (``tests/test_rules_terrain_jacobian.py``).
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ folder's ``results.json``, matches episodes by terrain seed and prints, per comp
 ``A vs B``: success counts, mean cycles and total time (s) with the relative change, the
 paired mean differences (A minus B) with a percentile-bootstrap 95 % CI, how many terrains
 A finishes in fewer / more cycles, the seeds only one of them solves, and the rule cost per
-cycle of each. With several ``A`` runs (``--pairs``), one more row pools them (e.g. training
+cycle of each, and the long episodes (:data:`LONG_CYCLES`) apart. With several ``A`` runs (``--pairs``), one more row pools them (e.g. training
 seeds of a scheduler against the same procedure). ``--cycles`` adds where each run's cycles
 and rule cost went (:func:`cycle_breakdown`: completed digs, digs that ended otherwise by
 reason, requests that ran no dig).
@@ -22,6 +22,13 @@ import numpy as np
 
 BOOTSTRAP = 10_000
 """Bootstrap resamples of the paired differences."""
+
+LONG_CYCLES = 6
+"""An episode of at least this many cycles is a *long* one (three times the two digs most
+terrains take; mostly repeated requests the planner cannot plan, up to ``max_cycles``). A
+mean over 30 terrains moves by about 0.33 cycles per 12-cycle episode, so the paired record
+also counts long episodes and gives the mean cycles over the terrains where neither run is
+long (``short_mean_cycles``)."""
 
 
 def load(run: Path) -> dict[int, dict]:
@@ -67,7 +74,19 @@ def paired(a: dict[int, dict], b: dict[int, dict]) -> dict:
         "fewer_cycles": int(np.sum(dc < 0)), "more_cycles": int(np.sum(dc > 0)),
         "only_a": [s for s, x, y in zip(seeds, ea, eb, strict=True) if x["success"] and not y["success"]],
         "only_b": [s for s, x, y in zip(seeds, ea, eb, strict=True) if y["success"] and not x["success"]],
+        "long": [sum(e["cycles"] >= LONG_CYCLES for e in eps) for eps in (ea, eb)],
+        "short_mean_cycles": _short_means(ea, eb),
     }
+
+
+def _short_means(ea: list[dict], eb: list[dict]) -> list[float]:
+    """Mean cycles of ``a`` and ``b`` over the terrains where neither episode is long
+    (:data:`LONG_CYCLES`); NaN when there is no such terrain."""
+    keep = [(x["cycles"], y["cycles"]) for x, y in zip(ea, eb, strict=True)
+            if x["cycles"] < LONG_CYCLES and y["cycles"] < LONG_CYCLES]
+    if not keep:
+        return [float("nan"), float("nan")]
+    return [float(np.mean([k[0] for k in keep])), float(np.mean([k[1] for k in keep]))]
 
 
 def pooled(pairs: list[tuple[dict[int, dict], dict[int, dict]]]) -> dict:
@@ -128,8 +147,9 @@ def _pct(new: float, old: float) -> str:
 def markdown(rows: list[tuple[str, dict]]) -> str:
     """The comparison table (A minus B; CIs are 95 % bootstrap of the paired mean)."""
     out = ["| comparison | n | success A vs B | mean cycles | d cycles [95 % CI] | fewer / more "
-           "| mean total time (s) | d time (s) [95 % CI] | cost per cycle A vs B |",
-           "|---|---:|---|---|---:|---|---|---:|---|"]
+           "| mean total time (s) | d time (s) [95 % CI] | cost per cycle A vs B "
+           f"| >= {LONG_CYCLES} cycles A vs B | mean cycles, neither long |",
+           "|---|---:|---|---|---:|---|---|---:|---|---|---|"]
     for name, r in rows:
         (ca, cb), (ta, tb) = r["mean_cycles"], r["mean_total_time"]
         out.append(
@@ -139,7 +159,9 @@ def markdown(rows: list[tuple[str, dict]]) -> str:
             f"| {r['fewer_cycles']} / {r['more_cycles']} "
             f"| {ta:.1f} vs {tb:.1f} ({_pct(ta, tb)}) "
             f"| {r['mean_dtime']:+.1f} [{r['ci_dtime'][0]:+.1f}, {r['ci_dtime'][1]:+.1f}] "
-            f"| {r['cost_per_cycle'][0]:.4f} vs {r['cost_per_cycle'][1]:.4f} |")
+            f"| {r['cost_per_cycle'][0]:.4f} vs {r['cost_per_cycle'][1]:.4f} "
+            f"| {r['long'][0]} vs {r['long'][1]} "
+            f"| {r['short_mean_cycles'][0]:.2f} vs {r['short_mean_cycles'][1]:.2f} |")
     return "\n".join(out) + "\n"
 
 

@@ -28,6 +28,8 @@ def test_paired_differences_match_by_seed(tmp_path):
     assert r["fewer_cycles"] == 2 and r["more_cycles"] == 0
     assert r["only_a"] == [1] and r["only_b"] == []
     assert r["cost_per_cycle"] == pytest.approx([(0.1 + 0.0) / 2, (0.1 + 0.1) / 2])
+    assert r["long"] == [0, 1]                 # seed 1: 12 cycles for b
+    assert r["short_mean_cycles"] == [3.0, 4.0]  # seed 2 only: neither long there
     lo, hi = r["ci_dcycles"]
     assert lo <= r["mean_dcycles"] <= hi and lo == -10 and hi == -1
 

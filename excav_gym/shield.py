@@ -28,6 +28,10 @@ dt vmax``) on the pair (now, next):
   ``fill_margin`` keeps the tip in (``z1 - H(r1) <= -(eps + margin)``, as ``stay``);
 * rules 3 and 7 on a step that leaves the soil (optional rows, ``rules=``; off by
   default: measured, they raised the rule-4/5 cost on every terrain kind),
+* ``clear`` (optional): the arm's lowest clearance point (elbow, wrists, flange; the
+  env's ``clearance_names``) stays ``margin`` above the reference surface at ``q1``,
+  ``-(z_k - rad_k - H(x_k, y_k)) <= -margin`` (gradient by finite differences over the
+  three planar joints; the env ends an episode on clearance < 0 and on arm contact),
 
 tightened by ``margin`` (per row), and solves the small QP
 
@@ -60,25 +64,29 @@ from excav_gym.envs.surface import Surface
 from excav_gym.plane import DigPlane
 from excav_gym.rules import RULES, DigSamples
 
-SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay", "fill", "out")
+SHIELD_RULES = ("rule3", "rule4", "rule5", "rule7", "rule8", "stay", "fill", "out", "clear")
 """The rows the shield can keep: rules 3 and 7 on a step that leaves the soil, rules 4, 5
 and 8 in the soil, and ``stay``: a step that would leave the soil sideways or downwards
 (its translation outside rule 3's cone taken about the vertical: the surface falls away
 under the tip, as over a trench's wall) keeps the tip in instead; ``out``: a tip that has
-left the soil after digging is kept out (no second entry)."""
+left the soil after digging is kept out (no second entry); ``clear``: the arm's clearance
+points stay above the surface (optional)."""
 DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay", "fill", "out")
 """The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
 every terrain kind; ``out`` took the default policy's rule-6 cost on slope from 0.055 to
 0.000; ``fill``, after the depth rows' tolerance fix, 3 training seeds x 180 held-out-shape
 tasks: 92.2 -> 92.8 % success, cost 0.126 -> 0.120; docs/results/issue16/out_row/)."""
-DEPTH_ROWS = ("stay", "fill", "out")
-"""The rows on the tip's depth (m); the rest are in unit-vector (cross-product) units."""
+DEPTH_ROWS = ("stay", "fill", "out", "clear")
+"""The rows in metres (the tip's depth, the arm's clearance); the rest are in unit-vector
+(cross-product) units."""
 DEPTH_ROW_SCALE = 100.0
 """The depth rows are scaled by this (to cm) in the QP, so that the projection's stopping
 tolerance (``Shield.tol`` = 1e-3 on the predicted margins) means 10 um on them: in metres
 it was 1 mm, more than the ``out`` margin, and a tip 0.1 mm from the surface was let back in."""
-DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8", "out")
+DROP_ORDER = ("rule4", "stay", "fill", "rule3", "rule7", "rule8", "out", "clear")
 """Rows given up, in this order, when no action keeps them all (rule 5 is kept last)."""
+CLEAR_FD = 1e-6
+"""Joint step (rad) of the ``clear`` row's finite-difference gradient."""
 
 
 def _depth_margin(x: dict, eps: float, ahead: bool) -> float:
@@ -143,7 +151,7 @@ class Shield:
         self.u = u
         self.cfg = u.rules
         self.margins = {"rule3": 0.0, "rule4": 0.0, "rule5": 0.0, "rule7": 0.05,
-                        "rule8": 0.0, "stay": 0.002, "fill": 0.002, "out": 0.0005,
+                        "rule8": 0.0, "stay": 0.002, "fill": 0.002, "out": 0.0005, "clear": 0.01,
                         **(margins or {})}
         self.fill_margin = 0.02  # K_bf: "fill" holds the tip in below band lo + this
         self.passes, self.tol = 4, 1e-3
@@ -213,13 +221,43 @@ class Shield:
                                          *er)
             if zsj - zj < zw - pw:
                 zw, sw, pw, jw = zsj, slj, zj, j
-        return {"q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
+        clear = None
+        if "clear" in self.rules:
+            pts = pose.points_world if pose is not None else self.u.pose_at(q1).points_world
+            clear = self._clearance(q1, cmd, surf, pts)
+        return {"clear": clear,
+                "q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
                 "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,
                 "slope1": slope1, "fast1": math.hypot(*t1) > self.min_speed,
                 "kbf": float(o.kbf), "lo": float(o.target[0]),
                 "inw": zw - pw > self.eps, "zsw": zw, "slopew": sw, "pw": pw, "jw": jw}
 
+    def _clearance(self, q1: np.ndarray, cmd: np.ndarray, surf: Surface, points):
+        """``(c, dc/dq)``: the lowest clearance (m) of the arm's points (``points``: their
+        world positions at ``q1``) above the reference surface and its gradient over the
+        joints (the swing's entry zero; computed only within twice the row's margin,
+        else None)."""
+        radii = self.u.poser.radii
+        cs = [z - r - surf.height(x, y) for (x, y, z), r in zip(points, radii, strict=True)]
+        k = int(np.argmin(cs))
+        c = cs[k]
+        if c >= 2.0 * self.margins["clear"]:
+            return c, None
+        grad = np.zeros(4)
+        for j in (1, 2, 3):
+            dq = np.zeros(4)
+            dq[j] = CLEAR_FD
+            (x, y, z) = self.u.poser.pose(q1 + dq, cmd).points_world[k]
+            grad[j] = (z - radii[k] - surf.height(x, y) - c) / CLEAR_FD
+        return c, grad
+
     def _active(self, x: dict) -> tuple[str, ...]:
+        names = self._active_rules(x)
+        if x.get("clear") is not None and x["clear"][1] is not None:
+            names = (*names, "clear")
+        return names
+
+    def _active_rules(self, x: dict) -> tuple[str, ...]:
         near_in = (self.dug and not x["in0"] and "out" in self.rules
                    and (not self.out_in_band or x["kbf"] >= x["lo"])
                    and x["zs1"] - x["p1"][1] > self.eps - self.margins["out"])
@@ -273,6 +311,9 @@ class Shield:
             if name == "out":  # g = H(r1) - z1 - eps (gradient on the tip: rows())
                 out.append((x["zs1"] - x["p1"][1] - self.eps, (0.0, 0.0), (0.0, 0.0)))
                 continue
+            if name == "clear":  # g = -clearance (gradient on the joints: rows())
+                out.append((-x["clear"][0], (0.0, 0.0), (0.0, 0.0)))
+                continue
             tr, tz = x["t1"]
             n = math.hypot(tr, tz)
             ur, uz = tr / n, tz / n
@@ -317,6 +358,9 @@ class Shield:
             if name == "out":
                 out.append((x["zs1"] - x["p1"][1] - self.eps, (0.0, 0.0), (0.0, 0.0)))
                 continue
+            if name == "clear":
+                out.append((-x["clear"][0], (0.0, 0.0), (0.0, 0.0)))
+                continue
             r = RULES[name](s, self.cfg, True)
             k = 1 if name == "rule5" else 0
             out.append((float(r.g[k]), tuple(r.dt[k, 1]), tuple(r.dh[k, 1])))
@@ -330,7 +374,7 @@ class Shield:
         x = self.predict(obs, a)
         names = tuple(n for n in self._active(x) if n not in drop)
         if "out" in names:  # kept out, the tip is in no soil: no in-soil rows to keep
-            names = ("out",)
+            names = tuple(n for n in names if n in ("out", "clear"))
         if not names:
             return np.zeros((0, 4)), np.zeros(0), names, x["t0"]
         mg = self.margins_and_grads(x, names)
@@ -349,6 +393,8 @@ class Shield:
                 grad = (jt[1] - sl * jt[0]) * (j * self.dt)
             elif names[i] == "out":
                 grad = (x["slope1"] * jt[0] - jt[1]) * self.dt
+            elif names[i] == "clear":  # d q1 / d a = dt diag(vmax)
+                grad = -x["clear"][1] * self.vmax * self.dt
             else:
                 grad = np.asarray(gt) @ jt + np.asarray(gh) @ dh1
             b = (-self.margins[names[i]] - g + grad @ a

@@ -393,3 +393,45 @@ def test_horizon_depth_row_is_the_shallowest_sample_linearised() -> None:
             assert fd == pytest.approx(grad[i], abs=5e-4, rel=0.1)
     assert deeper > 0
     env.close()
+
+
+def test_clear_row_is_the_arm_clearance_linearised() -> None:
+    """The optional ``clear`` row: the lowest clearance point's height above the reference
+    surface at ``q1`` (the env's own clearance while the soil is untouched), its gradient
+    d(-c)/da checked by finite differences on the in-plane joints."""
+    env, states = _states("steep")
+    sh = Shield(env.unwrapped, rules=(*DEFAULT_RULES, "clear"), margins={"clear": 1.0})
+    u = env.unwrapped
+    rng = np.random.default_rng(2)
+    x0 = sh.predict(states[0], np.zeros(4))
+    assert x0["clear"][0] == pytest.approx(u._clearance(u.pose_at(x0["q1"])), abs=1e-3)
+    checked = 0
+    for obs in states[::6]:
+        a = rng.uniform(-0.8, 0.8, size=4)
+        x = sh.predict(obs, a)
+        c, dq = x["clear"]
+        assert dq is not None and dq[0] == 0.0
+        grad = -dq * sh.vmax * sh.dt
+        for i in (1, 2, 3):
+            da = np.zeros(4)
+            da[i] = 1e-4
+            fd = (-sh.predict(obs, a + da)["clear"][0] + c) / 1e-4
+            assert fd == pytest.approx(grad[i], abs=2e-5, rel=2e-2)
+            checked += 1
+    env.close()
+    assert checked >= 9
+
+
+def test_clear_row_holds_the_margin_when_it_is_active() -> None:
+    """With the margin set just above the clearance an action would leave, the projected
+    action keeps the predicted clearance at the margin (to the depth rows' 10 um)."""
+    env, states = _states("steep")
+    obs, a = states[10], np.array([0.0, 0.6, -0.6, 0.6])
+    probe = Shield(env.unwrapped, rules=("clear",), margins={"clear": 1.0})
+    c = probe.predict(obs, a)["clear"][0]
+    sh = Shield(env.unwrapped, rules=("clear",), margins={"clear": c + 0.002})
+    out = sh.project(obs, a, new_episode=True)
+    assert "clear" in sh.last["shield_rows"] and sh.last["shield_feasible"]
+    assert not np.allclose(out, a)
+    assert sh.predict(obs, out)["clear"][0] >= c + 0.002 - 2e-5
+    env.close()

@@ -56,7 +56,7 @@ VARIANTS: dict[str, Variant] = {
     "horizon5": Variant(DEFAULT_RULES, horizon=5),
     "horizon3-stay": Variant(DEFAULT_RULES, horizon=3, ahead_rows=("stay",)),
     "horizon5-stay": Variant(DEFAULT_RULES, horizon=5, ahead_rows=("stay",)),
-    "clear": Variant((*DEFAULT_RULES, "clear")),
+    "no-clear": Variant(tuple(r for r in DEFAULT_RULES if r != "clear")),
 }
 """Variant name -> its setting."""
 

@@ -1,7 +1,7 @@
 """A rule shield: the policy's action projected, one step ahead, onto the set that keeps
 rules 4, 5 and 8 (the rules on the motion inside the soil), keeps the tip in the soil
-where a step would leave it sideways (``stay``) or short of the K_bf band (``fill``), and
-keeps it out once the dig is done (``out``).
+where a step would leave it sideways (``stay``) or short of the K_bf band (``fill``),
+keeps it out once the dig is done (``out``) and the arm above the surface (``clear``).
 
 At each decision the shield predicts the next sample from the observation: joints
 ``q1 = q + dt * vmax * a`` (the action is a joint-velocity command), the tip translation
@@ -28,7 +28,7 @@ dt vmax``) on the pair (now, next):
   ``fill_margin`` keeps the tip in (``z1 - H(r1) <= -(eps + margin)``, as ``stay``);
 * rules 3 and 7 on a step that leaves the soil (optional rows, ``rules=``; off by
   default: measured, they raised the rule-4/5 cost on every terrain kind),
-* ``clear`` (optional): the arm's lowest clearance point (elbow, wrists, flange; the
+* ``clear``: the arm's lowest clearance point (elbow, wrists, flange; the
   env's ``clearance_names``) stays ``margin`` above the reference surface at ``q1``,
   ``-(z_k - rad_k - H(x_k, y_k)) <= -margin`` (gradient by finite differences over the
   three planar joints; the env ends an episode on clearance < 0 and on arm contact),
@@ -70,12 +70,15 @@ and 8 in the soil, and ``stay``: a step that would leave the soil sideways or do
 (its translation outside rule 3's cone taken about the vertical: the surface falls away
 under the tip, as over a trench's wall) keeps the tip in instead; ``out``: a tip that has
 left the soil after digging is kept out (no second entry); ``clear``: the arm's clearance
-points stay above the surface (optional)."""
-DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay", "fill", "out")
+points stay above the surface."""
+DEFAULT_RULES = ("rule4", "rule5", "rule8", "stay", "fill", "out", "clear")
 """The rows kept by default (measured: the exit rows 3 and 7 raised the rule-4/5 cost on
 every terrain kind; ``out`` took the default policy's rule-6 cost on slope from 0.055 to
 0.000; ``fill``, after the depth rows' tolerance fix, 3 training seeds x 180 held-out-shape
-tasks: 92.2 -> 92.8 % success, cost 0.126 -> 0.120; docs/results/issue16/out_row/)."""
+tasks: 92.2 -> 92.8 % success, cost 0.126 -> 0.120; docs/results/issue16/out_row/;
+``clear``, the same 3 seeds x 270 tasks: 6 of 810 episodes change, all on steep, held-out
+92.8 -> 93.3 % success, cost 0.120 -> 0.107, training kinds unchanged;
+docs/results/issue16/clear_row/)."""
 DEPTH_ROWS = ("stay", "fill", "out", "clear")
 """The rows in metres (the tip's depth, the arm's clearance); the rest are in unit-vector
 (cross-product) units."""

@@ -400,7 +400,8 @@ def test_clear_row_is_the_arm_clearance_linearised() -> None:
     surface at ``q1`` (the env's own clearance while the soil is untouched), its gradient
     d(-c)/da checked by finite differences on the in-plane joints."""
     env, states = _states("steep")
-    sh = Shield(env.unwrapped, rules=(*DEFAULT_RULES, "clear"), margins={"clear": 1.0})
+    assert "clear" in DEFAULT_RULES
+    sh = Shield(env.unwrapped, margins={"clear": 1.0})
     u = env.unwrapped
     rng = np.random.default_rng(2)
     x0 = sh.predict(states[0], np.zeros(4))

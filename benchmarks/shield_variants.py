@@ -43,6 +43,7 @@ class Variant:
     out_in_band: bool = True
     horizon: int = 1
     ahead_rows: tuple[str, ...] = ("stay", "fill")
+    clear_live: bool = False
 
 
 VARIANTS: dict[str, Variant] = {
@@ -57,6 +58,7 @@ VARIANTS: dict[str, Variant] = {
     "horizon3-stay": Variant(DEFAULT_RULES, horizon=3, ahead_rows=("stay",)),
     "horizon5-stay": Variant(DEFAULT_RULES, horizon=5, ahead_rows=("stay",)),
     "no-clear": Variant(tuple(r for r in DEFAULT_RULES if r != "clear")),
+    "clear-live": Variant(DEFAULT_RULES, clear_live=True),
 }
 """Variant name -> its setting."""
 
@@ -84,6 +86,7 @@ def run(run_dir: Path, variant: str, kinds: list[str], episodes: int, seed: int,
             agent = ShieldedAgent(agent, env, margins, rules=var.rules, horizon=var.horizon,
                                   ahead_rows=var.ahead_rows)
             agent.shield.out_in_band = var.out_in_band
+            agent.shield.clear_live = var.clear_live
         eps = []
         t0 = time.perf_counter()
         for i in range(episodes):

@@ -157,6 +157,9 @@ class Shield:
                         "rule8": 0.0, "stay": 0.002, "fill": 0.002, "out": 0.0005, "clear": 0.01,
                         **(margins or {})}
         self.fill_margin = 0.02  # K_bf: "fill" holds the tip in below band lo + this
+        # "clear" on the current soil (the env's own test) instead of the reference: measured
+        # worse on steep (3 seeds: 63 vs 65 of 90, 0.476 vs 0.383; docs/results/issue16/clear_row/)
+        self.clear_live = False
         self.passes, self.tol = 4, 1e-3
         self.relax, self.accumulate = relax, accumulate
         self.vmax = np.asarray(u.robot.vmax, dtype=float)
@@ -227,7 +230,8 @@ class Shield:
         clear = None
         if "clear" in self.rules:
             pts = pose.points_world if pose is not None else self.u.pose_at(q1).points_world
-            clear = self._clearance(q1, cmd, surf, pts)
+            live = getattr(self.u, "soil_surface", None) if self.clear_live else None
+            clear = self._clearance(q1, cmd, live or surf, pts)
         return {"clear": clear,
                 "q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
                 "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,

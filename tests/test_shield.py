@@ -406,6 +406,9 @@ def test_clear_row_is_the_arm_clearance_linearised() -> None:
     rng = np.random.default_rng(2)
     x0 = sh.predict(states[0], np.zeros(4))
     assert x0["clear"][0] == pytest.approx(u._clearance(u.pose_at(x0["q1"])), abs=1e-3)
+    sh.clear_live = True  # the current soil (u.soil_surface): the same away from the dig
+    assert sh.predict(states[0], np.zeros(4))["clear"][0] == pytest.approx(x0["clear"][0])
+    sh.clear_live = False
     checked = 0
     for obs in states[::6]:
         a = rng.uniform(-0.8, 0.8, size=4)

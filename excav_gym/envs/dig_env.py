@@ -459,6 +459,12 @@ class UR5DigEnv(gym.Env):
         return self._ref_map
 
     @property
+    def soil_surface(self) -> Surface:
+        """The current soil surface (a bilinear query on the live height array, world frame,
+        m): what the clearance test and the arm-contact check read."""
+        return self._surface
+
+    @property
     def rules(self) -> RuleConfig:
         """The eight rules' parameters (the costs and the success test use them)."""
         return self.cfg.rules

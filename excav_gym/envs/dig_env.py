@@ -115,7 +115,8 @@ class UR5DigEnv(gym.Env):
 
     Public interface for agents (the planner expert, the evaluation): ``arm`` (the
     PlanarArm model), ``robot`` (RobotConfig), :attr:`rules`, :attr:`dt`,
-    :attr:`reference_terrain`, :attr:`soil_surface`, :attr:`clearance_names`/:attr:`clearance_radii`,
+    :attr:`reference_terrain`, :attr:`soil_surface`,
+    :attr:`clearance_names`/:attr:`clearance_radii`,
     :meth:`joint_positions`, :meth:`pose_at`, :meth:`decode_observation`,
     :meth:`episode_record` and :meth:`terrain_check`; the rest is internal.
     """

@@ -5,8 +5,9 @@ folder's ``results.json``, matches episodes by terrain seed and prints, per comp
 ``A vs B``: success counts, mean cycles and total time (s) with the relative change, the
 paired mean differences (A minus B) with a percentile-bootstrap 95 % CI, how many terrains
 A finishes in fewer / more cycles, the seeds only one of them solves, and the rule cost per
-cycle of each, and the long episodes (:data:`LONG_CYCLES`) apart. With several ``A`` runs (``--pairs``), one more row pools them (e.g. training
-seeds of a scheduler against the same procedure). ``--cycles`` adds where each run's cycles
+cycle of each, and the long episodes (:data:`LONG_CYCLES`) apart. With several ``A`` runs
+(``--pairs``), one more row pools them (e.g. training seeds of a scheduler against the same
+procedure). ``--cycles`` adds where each run's cycles
 and rule cost went (:func:`cycle_breakdown`: completed digs, digs that ended otherwise by
 reason, requests that ran no dig).
 """

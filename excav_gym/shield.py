@@ -229,9 +229,9 @@ class Shield:
                 zw, sw, pw, jw = zsj, slj, zj, j
         clear = None
         if "clear" in self.rules:
-            pts = pose.points_world if pose is not None else self.u.pose_at(q1).points_world
             live = getattr(self.u, "soil_surface", None) if self.clear_live else None
-            clear = self._clearance(q1, cmd, live or surf, pts)
+            clear = self._clearance(q1, cmd, surf if live is None else live,
+                                    pose if pose is not None else self.u.pose_at(q1))
         return {"clear": clear,
                 "q1": q1, "p0": o.tip, "p1": tip1, "t0": t_prev, "t1": t1, "h0": o.heading,
                 "h1": h1, "in0": in0, "in1": zs1 - tip1[1] > self.eps, "zs1": zs1,
@@ -239,23 +239,22 @@ class Shield:
                 "kbf": float(o.kbf), "lo": float(o.target[0]),
                 "inw": zw - pw > self.eps, "zsw": zw, "slopew": sw, "pw": pw, "jw": jw}
 
-    def _clearance(self, q1: np.ndarray, cmd: np.ndarray, surf: Surface, points):
-        """``(c, dc/dq)``: the lowest clearance (m) of the arm's points (``points``: their
-        world positions at ``q1``) above the reference surface and its gradient over the
-        joints (the swing's entry zero; computed only within twice the row's margin,
-        else None)."""
-        radii = self.u.poser.radii
-        cs = [z - r - surf.height(x, y) for (x, y, z), r in zip(points, radii, strict=True)]
-        k = int(np.argmin(cs))
-        c = cs[k]
+    def _clearance(self, q1: np.ndarray, cmd: np.ndarray, surf: Surface, pose):
+        """``(c, dc/dq)``: the arm's lowest clearance (m) above ``surf`` at ``q1`` (``pose``
+        there; :meth:`~excav_gym.envs.pose.Poser.lowest_clearance`) and its gradient over
+        the joints (the swing's entry zero), the gradient only within twice the row's
+        margin, else None."""
+        poser = self.u.poser
+        c, k = poser.lowest_clearance(pose, surf.height)
         if c >= 2.0 * self.margins["clear"]:
             return c, None
+        rad = poser.radii[k]
         grad = np.zeros(4)
         for j in (1, 2, 3):
             dq = np.zeros(4)
             dq[j] = CLEAR_FD
-            (x, y, z) = self.u.poser.pose(q1 + dq, cmd).points_world[k]
-            grad[j] = (z - radii[k] - surf.height(x, y) - c) / CLEAR_FD
+            (x, y, z) = poser.pose(q1 + dq, cmd).points_world[k]
+            grad[j] = (z - rad - surf.height(x, y) - c) / CLEAR_FD
         return c, grad
 
     def _active(self, x: dict) -> tuple[str, ...]:

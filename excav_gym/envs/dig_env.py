@@ -210,13 +210,7 @@ class UR5DigEnv(gym.Env):
 
     def _clearance(self, pose: Pose) -> float:
         """Smallest height (m) of an arm point's body above the current soil surface."""
-        h = self._surface.height
-        low = math.inf
-        for (x, y, z), rad in zip(pose.points_world, self.poser.radii, strict=True):
-            c = z - rad - h(x, y)
-            if c < low:
-                low = c
-        return low
+        return self.poser.lowest_clearance(pose, self._surface.height)[0]
 
     def _total_volume(self) -> float:
         """Terrain + held soil volume (m^3), recomputed only after the soil changed."""

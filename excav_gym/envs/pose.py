@@ -62,6 +62,18 @@ class Poser:
         self.radii = tuple(p.radius for p in arm.points)
         self.names = tuple(p.name for p in arm.points)
 
+    def lowest_clearance(self, pose: Pose, height) -> tuple[float, int]:
+        """``(c, k)``: the smallest height ``c`` (m) of an arm point's body (its centre minus
+        its radius) above the surface ``height(x, y)`` (world, m), and that point's index
+        ``k``. The one definition of the arm's clearance (the env's test, the start check,
+        the shield's ``clear`` row)."""
+        low, k = math.inf, -1
+        for i, ((x, y, z), rad) in enumerate(zip(pose.points_world, self.radii, strict=True)):
+            c = z - rad - height(x, y)
+            if c < low:
+                low, k = c, i
+        return low, k
+
     def pose(self, q: tuple[float, ...], qd: tuple[float, ...]) -> Pose:
         """The pose for active joints ``q`` (4, rad) and velocities ``qd`` (4, rad/s)."""
         q1, q2, q3, q4 = float(q[0]), float(q[1]), float(q[2]), float(q[3])

@@ -147,10 +147,7 @@ class DigTask:
         x, y, z = pose.heel_world
         if z <= surface.height(x, y):
             return False
-        for (x, y, z), rad in zip(pose.points_world, self._poser.radii, strict=True):
-            if z - rad <= surface.height(x, y):
-                return False
-        return True
+        return self._poser.lowest_clearance(pose, surface.height)[0] > 0.0
 
     def sample(self, rng: np.random.Generator, tries: int = 64,
                clear: Callable[[np.ndarray, Heightmap], bool] | None = None) -> Episode:

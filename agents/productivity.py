@@ -54,13 +54,17 @@ def run_meta(spec: str) -> dict | None:
     return data
 
 
-def load_policy(spec: str, env, runway: float = 0.2):
-    """``"heuristic"`` or a run folder -> an object with ``predict(obs)``."""
+def load_policy(spec: str, env, runway: float = 0.2,
+                fallback_kbf: tuple[float, ...] | None = None):
+    """``"heuristic"`` or a run folder -> an object with ``predict(obs)``
+    (``fallback_kbf``: the procedure's K_bf retries after a request that ran no dig;
+    ``None``: its default, 2 then 1)."""
     meta = run_meta(spec)
     if meta is None:
         from agents.trench_policy import PaperProcedure
 
-        return PaperProcedure(env, runway=runway)
+        kw = {} if fallback_kbf is None else {"fallback_kbf": tuple(fallback_kbf)}
+        return PaperProcedure(env, runway=runway, **kw)
     from agents.algos import load_model
 
     try:
@@ -194,6 +198,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--runway", type=float, default=0.2,
                    help="heuristic: never enter nearer than region start + RUNWAY m, so the "
                         "soil a dig pushes ahead lands beyond the region (0: no floor)")
+    p.add_argument("--fallback-kbf", default=None,
+                   help="heuristic: the K_bf requests tried at the same entry after a request "
+                        "that ran no dig, comma-separated (default 2,1: the procedure's; e.g. "
+                        "4,2,1 tries a larger swept volume first)")
+    p.add_argument("--seeds", default=None,
+                   help="comma-separated reset seeds (instead of --seed/--episodes)")
     p.add_argument("--figure", action="store_true", help="plot the first episode's profiles")
     p.add_argument("--executor", default="planner",
                    help="who digs each cycle: 'planner' (plan + track, default) or a dig run "
@@ -202,6 +212,25 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes {args.episodes} is invalid: it must be >= 1")
+    seeds = [args.seed + i for i in range(args.episodes)]
+    if args.seeds is not None:
+        try:
+            seeds = [int(v) for v in args.seeds.split(",") if v.strip()]
+        except ValueError:
+            p.error(f"--seeds {args.seeds!r} is invalid: comma-separated integers are required")
+        if not seeds:
+            p.error("--seeds is empty: give at least one integer seed")
+    fallback = None
+    if args.fallback_kbf is not None:
+        if args.policy != "heuristic":
+            p.error("--fallback-kbf is the heuristic's option; --policy is a run folder")
+        try:
+            fallback = tuple(float(v) for v in args.fallback_kbf.split(",") if v.strip())
+        except ValueError:
+            fallback = None
+        if not fallback or not all(np.isfinite(fallback)):
+            p.error(f"--fallback-kbf {args.fallback_kbf!r} is invalid: comma-separated "
+                    "finite K_bf values are required, e.g. 4,2,1")
     import gymnasium as gym
 
     import excav_gym  # noqa: F401
@@ -216,7 +245,12 @@ def main(argv: list[str] | None = None) -> int:
         executor = load_executor(args.executor)
         env = gym.make("ExcavGym/UR5Trench-v0", terrain=args.terrain, max_cycles=args.max_cycles,
                        config=config, executor=executor)
-        policy = load_policy(args.policy, env, runway=args.runway)
+        lo, hi = env.unwrapped.cfg.kbf_range
+        bad = [k for k in fallback or () if not lo <= k <= hi]
+        if bad:
+            raise ValueError(f"--fallback-kbf {bad[0]} is outside the env's K_bf range "
+                             f"[{lo}, {hi}]")
+        policy = load_policy(args.policy, env, runway=args.runway, fallback_kbf=fallback)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -224,10 +258,10 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     episodes = []
     t0 = time.perf_counter()
-    for i in range(args.episodes):
-        ep = run_episode(env, policy, args.seed + i, keep_profiles=args.figure and i == 0)
+    for i, seed in enumerate(seeds):
+        ep = run_episode(env, policy, seed, keep_profiles=args.figure and i == 0)
         episodes.append(ep)
-        print(f"[{i + 1}/{args.episodes}] seed {ep['seed']}: {ep['cycles']} cycles, "
+        print(f"[{i + 1}/{len(seeds)}] seed {ep['seed']}: {ep['cycles']} cycles, "
               f"{ep['total_time']:.1f} s, success {ep['success']} "
               f"({time.perf_counter() - t0:.0f} s wall)", flush=True)
     summary = summarise(episodes)
@@ -236,6 +270,8 @@ def main(argv: list[str] | None = None) -> int:
     doc = {"policy": args.policy, "terrain": args.terrain, "objective": args.objective,
            "executor": args.executor,
            "runway": args.runway if args.policy == "heuristic" else None,
+           "fallback_kbf": None if fallback is None else list(fallback),
+           "seeds": seeds,
            "episodes": episodes, "summary": summary,
            "wall_s": time.perf_counter() - t0}
     text_json, text_md = json.dumps(doc, indent=1), markdown(args, episodes, summary)

@@ -68,7 +68,7 @@ class PaperProcedure:
         n = len(self.env.region.sample_x)
         if obs[n + 1] == 0.0:  # no cycle done yet: a new episode
             self._last, self._retry = None, 0
-        failed = (self._last is not None and obs[-1] == 0.0
+        failed = (self._last is not None and obs[n + 2] == 0.0
                   and np.array_equal(obs[:n], self._last[:n]))
         self._retry = self._retry + 1 if failed else 0
         self._last = obs.copy()

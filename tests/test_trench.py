@@ -205,6 +205,55 @@ def test_infeasible_request_costs_time_and_penalty_without_crash():
         e.close()
 
 
+def test_obs_history_shows_the_last_request_and_the_no_dig_count():
+    """Opt-in: 3 more observation values - the last action and the consecutive requests
+    that ran no dig / max_cycles; a dug request resets the count."""
+    e = UR5TrenchEnv(terrain="flat:-0.1", config={**FAST, "start_clearance": 0.8,
+                                                    "max_cycles": 4, "obs_history": True})
+    try:
+        n = e.cfg.profile_points
+        assert e.observation_space.shape == (n + 6,)
+        obs, _ = e.reset(seed=0)
+        assert obs.shape == (n + 6,) and np.all(obs[-3:] == 0.0)
+        a = np.array([0.3, -0.5], dtype=np.float32)
+        for k in (1, 2):
+            obs, *_ , info = e.step(a)
+            assert info["dig_reason"] == "no_start"
+            assert obs[-3:-1] == pytest.approx(a) and obs[-1] == pytest.approx(k / 4)
+            assert e.observation_space.contains(obs)
+        obs, _ = e.reset(seed=1)
+        assert np.all(obs[-3:] == 0.0)
+    finally:
+        e.close()
+    e = UR5TrenchEnv(terrain="flat:-0.1", config={**FAST, "obs_history": True})
+    try:
+        e.reset(seed=0)
+        e._no_dig = 3  # as after three failed requests
+        obs, *_, info = e.step(e.action_for(0.84, 3.0))
+        assert info["feasible"] and obs[-1] == 0.0
+    finally:
+        e.close()
+
+
+def test_paper_procedure_retries_the_same_with_history_observations():
+    """The procedure reads the collected volume at index n + 2, not the last value: with
+    ``obs_history`` its retries are the same."""
+    e = UR5TrenchEnv(terrain="flat:-0.1", config={**FAST, "obs_history": True})
+    try:
+        n = e.cfg.profile_points
+        pol = PaperProcedure(e)
+        obs = np.zeros(n + 6, dtype=np.float32)
+        obs[:n] = 0.02 / PROFILE_SCALE
+        obs[-1] = 0.5  # a no-dig count: must not read as collected volume
+        first = e.decode_action(pol.act(obs))
+        obs[n + 1] = 0.1
+        again = e.decode_action(pol.act(obs))
+        assert first[1] == pytest.approx(3.0, abs=1e-6)
+        assert again[1] == pytest.approx(pol.fallback_kbf[0], abs=1e-6)
+    finally:
+        e.close()
+
+
 def test_paper_procedure_entry_rule(env):
     env.reset(seed=0)
     u = env.unwrapped
@@ -287,6 +336,19 @@ def test_productivity_cli(tmp_path):
     assert {"success_rate", "mean_cycles", "mean_total_time", "mean_cost"} <= set(doc["summary"])
     assert ep["volume_error"] <= 1e-9
     assert (out / "results.md").is_file() and (out / "profiles.png").is_file()
+
+
+def test_productivity_cli_bad_seeds_and_fallback(tmp_path, capsys):
+    from agents.productivity import main
+
+    for argv, word in ((["--seeds", "1,x"], "--seeds"), (["--fallback-kbf", "a"], "--fallback-kbf"),
+                       (["--fallback-kbf", "nan"], "--fallback-kbf")):
+        with pytest.raises(SystemExit) as err:
+            main([*argv, "--out", str(tmp_path / "o")])
+        assert err.value.code == 2 and word in capsys.readouterr().err
+    assert main(["--fallback-kbf", "5,2", "--objective", "length",
+                 "--out", str(tmp_path / "o")]) == 2
+    assert "outside the env's K_bf range" in capsys.readouterr().err
 
 
 def test_productivity_cli_bad_policy(tmp_path, capsys):

@@ -71,6 +71,10 @@ class TrenchConfig:
     ``max_iter``, ``entry_offsets`` (the expert's). Reward: ``w_removed`` per bucket
     volume removed from above the target, ``w_time`` per second, ``infeasible_penalty``,
     ``w_cost`` per unit of the cycle's rule cost (0: the rules only in ``info``).
+    ``obs_history``: append the last request (as its action, 2 values in [-1, 1]; 0 before
+    the first) and the number of consecutive requests that ran no dig (divided by
+    ``max_cycles``) to the observation, so that a policy can see that its last request
+    failed (off by default: the observation of earlier runs).
     """
 
     region: tuple[float, float] = (0.4, 0.8)
@@ -101,6 +105,7 @@ class TrenchConfig:
     w_time: float = 0.02
     infeasible_penalty: float = 1.0
     w_cost: float = 0.0
+    obs_history: bool = False
     soil: SoilParams = field(default_factory=SoilParams)
 
     def __post_init__(self) -> None:

@@ -14,7 +14,10 @@ are clipped, NaN/inf or a wrong shape raise ``ValueError`` (as ``UR5Dig-v0``).
 Observation (float32, ``profile_points + 3``): the region's height profile relative to
 the target (highest node of each of ``profile_points`` bins along ``x``, divided by
 ``PROFILE_SCALE`` m, clipped to +-4), time used / ``max_cycles * TIME_SCALE`` s, cycles
-done / ``max_cycles``, last cycle's collected volume / bucket volume (all clipped).
+done / ``max_cycles``, last cycle's collected volume / bucket volume (all clipped). With
+``TrenchConfig.obs_history`` (opt-in) 3 more (``profile_points + 6``): the last request as
+its action (entry, K_bf in [-1, 1]; 0, 0 before the first) and the consecutive requests
+that ran no dig / ``max_cycles``.
 
 Reward: ``w_removed * removed / V_bucket - w_time * cycle_time -
 infeasible_penalty * (request infeasible) - w_cost * cost``, ``removed`` the drop of the
@@ -119,8 +122,11 @@ class UR5TrenchEnv(gym.Env):
         self.region = Region(cfg, self._template, self.runner.y_c)
         self._vbucket = float(self.runner.robot.bucket.volume)
         n = cfg.profile_points
-        lo = np.concatenate([np.full(n, -4.0), [0.0, 0.0, 0.0]]).astype(np.float32)
-        hi = np.concatenate([np.full(n, 4.0), [4.0, 1.0, 2.0]]).astype(np.float32)
+        lo = np.concatenate([np.full(n, -4.0), [0.0, 0.0, 0.0]])
+        hi = np.concatenate([np.full(n, 4.0), [4.0, 1.0, 2.0]])
+        if cfg.obs_history:
+            lo, hi = np.concatenate([lo, [-1.0, -1.0, 0.0]]), np.concatenate([hi, [1.0, 1.0, 1.0]])
+        lo, hi = lo.astype(np.float32), hi.astype(np.float32)
         self.observation_space = spaces.Box(lo, hi, dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         dx, dy = (math.cos(cfg.dump_swing), math.sin(cfg.dump_swing))
@@ -167,6 +173,8 @@ class UR5TrenchEnv(gym.Env):
         extra = [min(self._time / (c.max_cycles * TIME_SCALE), 4.0),
                  min(self._cycles / c.max_cycles, 1.0),
                  min(self._last_collected / self._vbucket, 2.0)]
+        if c.obs_history:
+            extra += [*self._last_action, min(self._no_dig / c.max_cycles, 1.0)]
         return np.concatenate([prof, extra]).astype(np.float32)
 
     def _info(self, res=None, removed: float = 0.0) -> dict[str, Any]:
@@ -218,6 +226,7 @@ class UR5TrenchEnv(gym.Env):
         self._h0 = self.heights.copy()
         self._total0 = float(self.runner.soil.total_volume())
         self._time, self._cycles, self._last_collected, self._kbf_req = 0.0, 0, 0.0, 0.0
+        self._last_action, self._no_dig = (0.0, 0.0), 0
         self._started = True
         return self._observation(), self._info()
 
@@ -226,6 +235,8 @@ class UR5TrenchEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         entry_x, kbf = self.decode_action(action)
         c = self.cfg
+        self._last_action = tuple(float(v) for v in np.clip(
+            np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0))
         before = self.region.above(self.heights)
         seed = int(self.np_random.integers(2**31 - 1))
         res = self.runner.run(float(entry_x), float(kbf), seed)
@@ -234,6 +245,7 @@ class UR5TrenchEnv(gym.Env):
         self._cycles += 1
         self._last_collected = res.collected_volume
         self._kbf_req = kbf
+        self._no_dig = 0 if res.feasible else self._no_dig + 1
         info = self._info(res, removed)
         reward = (c.w_removed * removed / self._vbucket - c.w_time * res.cycle_time
                   - (0.0 if res.feasible else c.infeasible_penalty) - c.w_cost * info["cost"])

@@ -6,6 +6,7 @@ YAML round trip and the ``UR5Trench-v0`` env a configuration describes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +21,10 @@ TRENCH_ALGOS = ("sac", "td3", "ppo")
 TRENCH_WARM_STARTS = ("none", "bc", "bc+demos")
 TERRAINS = ("train", *TRENCH_KINDS)
 DEPLOY = ("best", "final")
+DEMO_TEACHERS = ("procedure", "rollout")
+"""Who demonstrates: :func:`agents.trench_demos.collect_demos` (the paper's procedure) or
+:func:`agents.trench_rollout.collect_rollout_demos` (its rollout improvement at the first
+dig); :data:`agents.trench_train.TEACHERS` maps the names to them."""
 
 ALGO_DEFAULTS: dict[str, dict[str, Any]] = {
     # one gradient step per cycle costs ~10 ms against ~0.5-3 s of simulation per cycle
@@ -52,8 +57,13 @@ class TrenchTrainConfig:
     """One trench-scheduler run (``timesteps``, ``checkpoint_every``, ``eval_every``:
     dig cycles). ``terrain``: what training draws (``train``: flat, slope, bumps; or one
     kind); ``runway``: the procedure's (demonstrations); ``demos_file``: a ``demos.npz``
-    of an earlier trench run instead of collecting (``--demos``); ``algo_kwargs``: SB3
-    constructor overrides; ``env``: the UR5Trench-v0 configuration."""
+    of an earlier trench run instead of collecting (``--demos``); ``demo_teacher``: who
+    demonstrates (:data:`DEMO_TEACHERS`: ``procedure``, the paper's procedure; ``rollout``,
+    the best of the procedure's episodes started with each first request of ``rollout_kbf``
+    x the procedure's entry + ``rollout_entry_offsets`` m, :mod:`agents.trench_rollout`, in
+    ``demo_workers`` processes); ``timesteps`` 0: the clone only (``model.zip`` = the warm
+    start); ``algo_kwargs``: SB3 constructor overrides; ``env``: the UR5Trench-v0
+    configuration."""
 
     algo: str = "sac"
     warmstart: str = "bc+demos"
@@ -64,6 +74,10 @@ class TrenchTrainConfig:
     demo_episodes: int = 20
     demo_seed: int = 5000
     demos_file: str | None = None
+    demo_teacher: str = "procedure"
+    rollout_kbf: tuple[float, ...] = (3.0, 3.5)
+    rollout_entry_offsets: tuple[float, ...] = (0.0, 0.01)
+    demo_workers: int = 2
     runway: float = 0.2
     eval_every: int = 200
     curve_episodes: int = 12
@@ -81,7 +95,20 @@ class TrenchTrainConfig:
         if self.warmstart == "bc+demos" and self.algo == "ppo":
             raise ValueError("warmstart='bc+demos' needs an off-policy algorithm (sac, td3), "
                              "not 'ppo': use 'bc'")
-        int_min("timesteps", self.timesteps, 1, "a positive number of dig cycles")
+        if self.warmstart == "none":
+            int_min("timesteps", self.timesteps, 1, "a positive number of dig cycles")
+        else:
+            int_min("timesteps", self.timesteps, 0, "dig cycles of RL (0: the clone only)")
+        one_of("demo_teacher", self.demo_teacher, DEMO_TEACHERS)
+        int_min("demo_workers", self.demo_workers, 1)
+        for name in ("rollout_kbf", "rollout_entry_offsets"):
+            vals = getattr(self, name)
+            if not vals or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in vals):
+                raise ValueError(f"{name} {vals!r} is invalid: a non-empty list of finite numbers")
+        lo, hi = self.env.kbf_range if isinstance(self.env, TrenchConfig) else (0.0, math.inf)
+        bad = [k for k in self.rollout_kbf if not lo <= k <= hi]
+        if bad:
+            raise ValueError(f"rollout_kbf {bad[0]} is outside the env's K_bf range [{lo}, {hi}]")
         int_min("seed", self.seed, 0)
         one_of("terrain", self.terrain, TERRAINS)
         int_min("checkpoint_every", self.checkpoint_every, 1)

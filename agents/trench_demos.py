@@ -10,49 +10,69 @@ import numpy as np
 
 from agents.trench_config import TrenchTrainConfig, make_env
 
+ROW_KEYS = ("obs", "next_obs", "actions", "rewards", "dones", "terminals")
+
+
+def run_demo_episode(env, policy, seed: int) -> tuple[dict[str, list], dict]:
+    """One seeded episode of ``policy`` (``predict``): its transitions (:data:`ROW_KEYS`)
+    and a summary (seed, cycles, success, mean requested K_bf, return, total time, rule
+    cost)."""
+    rows: dict[str, list] = {k: [] for k in ROW_KEYS}
+    obs, _ = env.reset(seed=seed)
+    total, cost, ks = 0.0, 0.0, []
+    while True:
+        a, _ = policy.predict(obs)
+        nxt, r, term, trunc, info = env.step(a)
+        for k, v in zip(ROW_KEYS, (obs, nxt, a, r, term or trunc, term), strict=True):
+            rows[k].append(v)
+        total += r
+        cost += info["cost"]
+        ks.append(info["kbf_request"])
+        obs = nxt
+        if term or trunc:
+            break
+    return rows, {"seed": int(seed), "cycles": int(info["cycles"]),
+                  "success": bool(info["is_success"]), "kbf": float(np.mean(ks)),
+                  "return": float(total), "total_time": float(info["total_time"]),
+                  "cost": float(cost)}
+
+
+def demo_set(episodes: list[tuple[dict, dict]], attempted: int, env_steps: int):
+    """Kept episodes ``(rows, summary)`` -> an :class:`agents.demos.DemoSet` (labels = the
+    executed actions)."""
+    from agents.demos import DemoSet
+
+    cat = {k: [v for rows, _ in episodes for v in rows[k]] for k in ROW_KEYS}
+    ep = [i for i, (rows, _) in enumerate(episodes) for _ in rows["actions"]]
+    act = np.asarray(cat["actions"], dtype=np.float32)
+    summ = [s for _, s in episodes]
+    return DemoSet(
+        obs=np.asarray(cat["obs"], np.float32), next_obs=np.asarray(cat["next_obs"], np.float32),
+        actions=act, labels=act.copy(), rewards=np.asarray(cat["rewards"], np.float32),
+        dones=np.asarray(cat["dones"], bool), terminals=np.asarray(cat["terminals"], bool),
+        episode=np.asarray(ep, np.int64),
+        episode_seeds=np.asarray([s["seed"] for s in summ], np.int64),
+        episode_success=np.asarray([s["success"] for s in summ], bool),
+        episode_kbf=np.asarray([s["kbf"] for s in summ], np.float64),
+        episode_return=np.asarray([s["return"] for s in summ], np.float64),
+        attempted=attempted, env_steps=env_steps)
+
 
 def collect_demos(cfg: TrenchTrainConfig, say=print):
     """``demo_episodes`` episodes of the paper's procedure -> an :class:`agents.demos.DemoSet`
     (labels = the procedure's actions)."""
-    from agents.demos import DemoSet
     from agents.trench_policy import PaperProcedure
 
     env = make_env(cfg)
     pol = PaperProcedure(env, runway=cfg.runway)
-    rows: dict[str, list] = {k: [] for k in ("obs", "next_obs", "actions", "rewards", "dones",
-                                             "terminals", "episode")}
-    seeds, succ, kbf, ret = [], [], [], []
+    episodes = []
     for i in range(cfg.demo_episodes):
-        seed = cfg.demo_seed + i
-        obs, _ = env.reset(seed=seed)
-        total, ks = 0.0, []
-        while True:
-            a, _ = pol.predict(obs)
-            nxt, r, term, trunc, info = env.step(a)
-            for k, v in (("obs", obs), ("next_obs", nxt), ("actions", a), ("rewards", r),
-                         ("dones", term or trunc), ("terminals", term), ("episode", i)):
-                rows[k].append(v)
-            total += r
-            ks.append(info["kbf_request"])
-            obs = nxt
-            if term or trunc:
-                break
-        seeds.append(seed)
-        succ.append(bool(info["is_success"]))
-        kbf.append(float(np.mean(ks)))
-        ret.append(total)
-        say(f"procedure episode {i + 1}/{cfg.demo_episodes} (seed {seed}): "
-            f"{info['cycles']} cycles, success {info['is_success']}")
+        rows, summ = run_demo_episode(env, pol, cfg.demo_seed + i)
+        episodes.append((rows, summ))
+        say(f"procedure episode {i + 1}/{cfg.demo_episodes} (seed {summ['seed']}): "
+            f"{summ['cycles']} cycles, success {summ['success']}")
     env.close()
-    act = np.asarray(rows["actions"], dtype=np.float32)
-    return DemoSet(
-        obs=np.asarray(rows["obs"], np.float32), next_obs=np.asarray(rows["next_obs"], np.float32),
-        actions=act, labels=act.copy(), rewards=np.asarray(rows["rewards"], np.float32),
-        dones=np.asarray(rows["dones"], bool), terminals=np.asarray(rows["terminals"], bool),
-        episode=np.asarray(rows["episode"], np.int64),
-        episode_seeds=np.asarray(seeds, np.int64), episode_success=np.asarray(succ, bool),
-        episode_kbf=np.asarray(kbf, np.float64), episode_return=np.asarray(ret, np.float64),
-        attempted=cfg.demo_episodes, env_steps=len(act))
+    return demo_set(episodes, cfg.demo_episodes, sum(len(r["actions"]) for r, _ in episodes))
 
 
 def load_demos(path: Path):
@@ -75,4 +95,4 @@ def load_demos(path: Path):
     return d
 
 
-__all__ = ["collect_demos", "load_demos"]
+__all__ = ["ROW_KEYS", "collect_demos", "demo_set", "load_demos", "run_demo_episode"]

@@ -58,6 +58,7 @@ import numpy as np
 
 from agents.trench_config import (
     ALGO_DEFAULTS,
+    DEMO_TEACHERS,
     ENV_ID,
     TERRAINS,
     TRENCH_ALGOS,
@@ -94,6 +95,21 @@ def make_vec_env(cfg: TrenchTrainConfig, run_dir: Path):
     venv = DummyVecEnv([_Monitored(cfg, str(run_dir / "monitor" / "env0"))])
     venv.seed(cfg.seed)
     return venv
+
+
+def _procedure_teacher(cfg: TrenchTrainConfig, say=print):
+    return collect_demos(cfg, say), None
+
+
+def _rollout_teacher(cfg: TrenchTrainConfig, say=print):
+    from agents.trench_rollout import collect_rollout_demos
+
+    return collect_rollout_demos(cfg, say)
+
+
+TEACHERS = {"procedure": _procedure_teacher, "rollout": _rollout_teacher}
+"""``TrenchTrainConfig.demo_teacher`` -> ``(cfg, say) -> (DemoSet, report or None)``
+(``report``: written to ``rollouts.json``)."""
 
 
 # --------------------------------------------------------------------- learning curve
@@ -261,11 +277,14 @@ def execute(plan: Plan, say=print) -> int:
             demos = load_demos(Path(cfg.demos_file))
             demos_mod.save(demos, run_dir / "demos.npz")
         elif cfg.needs_demos:
-            demos = collect_demos(cfg, say)
+            demos, report = TEACHERS[cfg.demo_teacher](cfg, say)
             demos_mod.save(demos, run_dir / "demos.npz")
+            if report is not None:
+                write_json_atomic(run_dir / "rollouts.json", report)
         if demos is not None:
-            say(f"demonstrations: {demos.n_episodes} procedure episodes, {len(demos)} cycles, "
-                f"success {int(demos.episode_success.sum())}/{demos.n_episodes}")
+            say(f"demonstrations ({cfg.demo_teacher}): {demos.n_episodes} episodes, "
+                f"{len(demos)} cycles, success {int(demos.episode_success.sum())}/"
+                f"{demos.n_episodes}; {demos.steps_used} env steps to collect")
         kw = {**ALGO_DEFAULTS[cfg.algo], **cfg.algo_kwargs}
         model = make_model(cfg.algo, venv, cfg.seed, warm=cfg.needs_demos, overrides=kw)
     model.set_logger(configure(str(run_dir / "logs" / f"session{session}"), ["csv"]))
@@ -340,6 +359,9 @@ def parser(prog: str = "train.py --env trench") -> argparse.ArgumentParser:
                    help="planner objective of every dig (default: length)")
     p.add_argument("--demo-episodes", type=int, default=None,
                    help="procedure episodes to clone (default: 20)")
+    p.add_argument("--demo-teacher", choices=DEMO_TEACHERS, default=None,
+                   help="who demonstrates: procedure (default) or rollout (the best first "
+                        "request around the procedure's, by rollouts of it)")
     p.add_argument("--demos", default=None,
                    help="demos.npz of an earlier trench run (instead of collecting)")
     p.add_argument("--eval-every", type=int, default=None,
@@ -352,10 +374,10 @@ def parser(prog: str = "train.py --env trench") -> argparse.ArgumentParser:
 
 
 def build_config(a: argparse.Namespace) -> TrenchTrainConfig:
-    for name in ("timesteps", "demo_episodes"):
-        v = getattr(a, name)
-        if v is not None:
-            int_min(f"--{name.replace('_', '-')}", v, 1, "a positive integer")
+    if a.demo_episodes is not None:
+        int_min("--demo-episodes", a.demo_episodes, 1, "a positive integer")
+    if a.timesteps is not None:
+        int_min("--timesteps", a.timesteps, 0, "dig cycles of RL, >= 0 (0: the clone only)")
     if a.eval_every is not None:
         int_min("--eval-every", a.eval_every, 0)
     if a.seed is not None:
@@ -364,7 +386,8 @@ def build_config(a: argparse.Namespace) -> TrenchTrainConfig:
     over = {k: v for k, v in (("algo", a.algo), ("warmstart", a.warmstart),
                               ("timesteps", a.timesteps), ("seed", a.seed),
                               ("terrain", a.terrain), ("demo_episodes", a.demo_episodes),
-                              ("eval_every", a.eval_every), ("demos_file", a.demos))
+                              ("eval_every", a.eval_every), ("demos_file", a.demos),
+                              ("demo_teacher", a.demo_teacher))
             if v is not None}
     if a.algo == "ppo" and a.warmstart is None and cfg.warmstart == "bc+demos":
         over["warmstart"] = "bc"

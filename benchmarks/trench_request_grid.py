@@ -109,17 +109,20 @@ def main(argv: list[str] | None = None) -> int:
         for k in kbfs:
             replay(env, args.seed, args.prefix)
             w = time.perf_counter()
-            _, _, term, _, info = env.step(u.action_for(e, k))
+            obs1, _, term, _, info = env.step(u.action_for(e, k))
             rows.append({"entry_x": e, "kbf_request": k, "feasible": info["feasible"],
                          "dig_reason": info["dig_reason"], "kbf": info["kbf"],
                          "removed_volume": info["removed_volume"], "cost": info["cost"],
                          "region_above_volume": info["region_above_volume"],
                          "region_done": bool(info["region_done"]),
                          "plan_time_s": float(u.last_cycle.plan_time_s),
+                         "profile_after_cm": (np.asarray(obs1[: len(xs)], float) * PROFILE_SCALE
+                                              * 100).round(2).tolist(),
                          "cycle_wall_s": time.perf_counter() - w})
             r = rows[-1]
             print(f"entry {e:.2f} K_bf {k:.1f}: {r['dig_reason'] or 'no dig'}, removed "
-                  f"{r['removed_volume'] * 1e6:.1f} cm^3, done {r['region_done']}, "
+                  f"{r['removed_volume'] * 1e6:.1f} cm^3, done {r['region_done']}, far end "
+                  f"{r['profile_after_cm'][-1]:+.2f} cm, "
                   f"plan {r['plan_time_s']:.1f} s ({time.perf_counter() - t0:.0f} s)", flush=True)
             doc = {"terrain": args.terrain, "seed": args.seed, "prefix": args.prefix,
                    "objective": args.objective, "prefix_cycles": prefix_rec,

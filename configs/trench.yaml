@@ -15,6 +15,10 @@ checkpoint_every: 250
 demo_episodes: 20
 demo_seed: 5000
 demos_file: null
+demo_teacher: procedure
+rollout_kbf: [3.0, 3.5]
+rollout_entry_offsets: [0.0, 0.01]
+demo_workers: 2
 runway: 0.2
 eval_every: 200
 curve_episodes: 12
@@ -65,6 +69,7 @@ env:
   w_time: 0.02
   infeasible_penalty: 1.0
   w_cost: 0.5
+  obs_history: false
   soil:
     density: 1000.0
     friction_angle: 0.5585053606381855

@@ -37,7 +37,9 @@ def test_registry_and_defaults():
 
 
 @pytest.mark.parametrize("argv, needle", [
-    (["--env", "trench", "--timesteps", "0"], "--timesteps"),
+    (["--env", "trench", "--timesteps", "-1"], "--timesteps"),
+    (["--env", "trench", "--timesteps", "0", "--warmstart", "none"], "timesteps"),
+    (["--env", "trench", "--demo-teacher", "oracle"], "--demo-teacher"),
     (["--env", "trench", "--algo", "crossq"], "--algo"),
     (["--env", "trench", "--algo", "ppo", "--warmstart", "bc+demos"], "off-policy"),
     (["--env", "trench", "--terrain", "cliff"], "--terrain"),
@@ -54,6 +56,80 @@ def test_bad_input_is_one_line(argv, needle, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2
     assert len(err.splitlines()) == 1 and needle in err
+
+
+def test_rollout_teacher_config_is_checked():
+    with pytest.raises(ValueError, match="demo_teacher"):
+        TrenchTrainConfig(demo_teacher="oracle")
+    with pytest.raises(ValueError, match="rollout_kbf 5"):
+        TrenchTrainConfig(rollout_kbf=(3.0, 5.0))
+    with pytest.raises(ValueError, match="rollout_entry_offsets"):
+        TrenchTrainConfig(rollout_entry_offsets=())
+    with pytest.raises(ValueError, match="demo_workers"):
+        TrenchTrainConfig(demo_workers=0)
+    assert TrenchTrainConfig(timesteps=0).timesteps == 0  # the clone only
+
+
+def test_rollout_candidates_and_first_action():
+    """The candidates start with the procedure's own first request, are clipped into the
+    entry range without duplicates; FirstThenProcedure plays the candidate on cycle 0 only."""
+    import numpy as np
+
+    from agents.trench_config import make_env
+    from agents.trench_policy import PaperProcedure
+    from agents.trench_rollout import FirstThenProcedure, candidates, rollout_key
+
+    from excav_gym.envs.trench_cycle import TrenchConfig
+
+    cfg = TrenchTrainConfig(terrain="flat", env=TrenchConfig(objective="length"))
+    env = make_env(cfg)
+    try:
+        u = env.unwrapped
+        proc = PaperProcedure(env)
+        obs, _ = env.reset(seed=0)
+        e0 = proc.entry(obs)
+        cs = candidates(env, obs, proc, (3.0, 3.5), (0.0, 0.01, 0.02))
+        hi = u.cfg.entry_range[1]
+        assert cs[0] == (e0, 3.0)
+        assert all(x <= hi for x, _ in cs) and len(cs) == len({(round(x, 4), k) for x, k in cs})
+        assert (min(e0 + 0.02, hi), 3.5) in cs
+        first = u.action_for(0.85, 3.5)
+        pol = FirstThenProcedure(first, PaperProcedure(env))
+        assert np.array_equal(pol.predict(obs)[0], first)
+        later = obs.copy()
+        later[u.cfg.profile_points + 1] = 0.1  # one cycle done: it dug at the far end
+        later[u.cfg.profile_points - 8: u.cfg.profile_points] = -0.5
+        assert np.allclose(pol.predict(later)[0], PaperProcedure(env).predict(later)[0])
+    finally:
+        env.close()
+    a = {"success": True, "cycles": 3, "total_time": 70.0, "cost": 0.0}
+    assert rollout_key(a) > rollout_key({**a, "cycles": 4})
+    assert rollout_key(a) > rollout_key({**a, "success": False, "cycles": 2})
+    assert rollout_key(a) > rollout_key({**a, "total_time": 71.0})
+
+
+@pytest.mark.slow
+def test_rollout_teacher_end_to_end(tmp_path):
+    """``demo_teacher: rollout`` with ``timesteps: 0``: the kept episode is the best
+    rollout, every rollout is in rollouts.json, model.zip is the clone."""
+    import numpy as np
+
+    from agents.trench_demos import load_demos
+
+    p = _tiny(tmp_path, timesteps=0, eval_every=0, demo_episodes=1, demo_teacher="rollout",
+              rollout_kbf=[3.0], rollout_entry_offsets=[0.0, 0.01], demo_workers=1)
+    out = tmp_path / "run"
+    assert train_main(["--env", "trench", "--config", str(p), "--out", str(out)]) == 0
+    rep = json.loads((out / "rollouts.json").read_text())
+    assert len(rep) == 2 and sum(r["kept"] for r in rep) == 1
+    assert sum(r["procedure_first"] for r in rep) == 1
+    kept = next(r for r in rep if r["kept"])
+    assert all((r["success"], -r["cycles"]) <= (kept["success"], -kept["cycles"]) for r in rep)
+    d = load_demos(out / "demos.npz")
+    assert len(d) == kept["cycles"] and d.env_steps == sum(r["cycles"] for r in rep)
+    assert np.isclose(d.episode_return[0], kept["return"])
+    run = json.loads((out / "run.json").read_text())
+    assert run["steps"] == 0 and (out / "model.zip").is_file()
 
 
 def test_bad_config_key(tmp_path, capsys):

@@ -55,15 +55,18 @@ def run_meta(spec: str) -> dict | None:
 
 
 def load_policy(spec: str, env, runway: float = 0.2,
-                fallback_kbf: tuple[float, ...] | None = None):
+                fallback_kbf: tuple[float, ...] | None = None, lead: float | None = None):
     """``"heuristic"`` or a run folder -> an object with ``predict(obs)``
     (``fallback_kbf``: the procedure's K_bf retries after a request that ran no dig;
-    ``None``: its default, 2 then 1)."""
+    ``lead``: how far beyond a stretch's far end it enters, m; ``None``: its defaults,
+    2 then 1 and 0.03 m)."""
     meta = run_meta(spec)
     if meta is None:
         from agents.trench_policy import PaperProcedure
 
         kw = {} if fallback_kbf is None else {"fallback_kbf": tuple(fallback_kbf)}
+        if lead is not None:
+            kw["lead"] = float(lead)
         return PaperProcedure(env, runway=runway, **kw)
     from agents.algos import load_model
 
@@ -202,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="heuristic: the K_bf requests tried at the same entry after a request "
                         "that ran no dig, comma-separated (default 2,1: the procedure's; e.g. "
                         "4,2,1 tries a larger swept volume first)")
+    p.add_argument("--lead", type=float, default=None,
+                   help="heuristic: enter LEAD m beyond the far end of the stretch it digs "
+                        "(default 0.03)")
     p.add_argument("--seeds", default=None,
                    help="comma-separated reset seeds (instead of --seed/--episodes)")
     p.add_argument("--figure", action="store_true", help="plot the first episode's profiles")
@@ -220,6 +226,9 @@ def main(argv: list[str] | None = None) -> int:
             p.error(f"--seeds {args.seeds!r} is invalid: comma-separated integers are required")
         if not seeds:
             p.error("--seeds is empty: give at least one integer seed")
+    if args.lead is not None and (args.policy != "heuristic" or not np.isfinite(args.lead)
+                                  or not 0.0 <= args.lead <= 0.2):
+        p.error(f"--lead {args.lead} is invalid: a heuristic's lead in [0, 0.2] m")
     fallback = None
     if args.fallback_kbf is not None:
         if args.policy != "heuristic":
@@ -250,7 +259,8 @@ def main(argv: list[str] | None = None) -> int:
         if bad:
             raise ValueError(f"--fallback-kbf {bad[0]} is outside the env's K_bf range "
                              f"[{lo}, {hi}]")
-        policy = load_policy(args.policy, env, runway=args.runway, fallback_kbf=fallback)
+        policy = load_policy(args.policy, env, runway=args.runway, fallback_kbf=fallback,
+                             lead=args.lead)
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -271,6 +281,7 @@ def main(argv: list[str] | None = None) -> int:
            "executor": args.executor,
            "runway": args.runway if args.policy == "heuristic" else None,
            "fallback_kbf": None if fallback is None else list(fallback),
+           "lead": args.lead,
            "seeds": seeds,
            "episodes": episodes, "summary": summary,
            "wall_s": time.perf_counter() - t0}

@@ -342,7 +342,8 @@ def test_productivity_cli_bad_seeds_and_fallback(tmp_path, capsys):
     from agents.productivity import main
 
     for argv, word in ((["--seeds", "1,x"], "--seeds"), (["--fallback-kbf", "a"], "--fallback-kbf"),
-                       (["--fallback-kbf", "nan"], "--fallback-kbf")):
+                       (["--fallback-kbf", "nan"], "--fallback-kbf"), (["--lead", "-1"], "--lead"),
+                       (["--lead", "0.05", "--policy", str(tmp_path)], "--lead")):
         with pytest.raises(SystemExit) as err:
             main([*argv, "--out", str(tmp_path / "o")])
         assert err.value.code == 2 and word in capsys.readouterr().err

@@ -78,7 +78,6 @@ def test_rollout_candidates_and_first_action():
     from agents.trench_config import make_env
     from agents.trench_policy import PaperProcedure
     from agents.trench_rollout import FirstThenProcedure, candidates, rollout_key
-
     from excav_gym.envs.trench_cycle import TrenchConfig
 
     cfg = TrenchTrainConfig(terrain="flat", env=TrenchConfig(objective="length"))

@@ -186,6 +186,35 @@ def plot_profiles(ep: dict, env, path: Path) -> None:
     plt.close(fig)
 
 
+def _seeds_and_procedure_options(p: argparse.ArgumentParser,
+                                 args) -> tuple[list[int], tuple | None]:
+    """The reset seeds (``--seeds`` or ``--seed``/``--episodes``) and the procedure's
+    ``--fallback-kbf``; ``p.error`` (exit 2, one line) on bad values."""
+    seeds = [args.seed + i for i in range(args.episodes)]
+    if args.seeds is not None:
+        try:
+            seeds = [int(v) for v in args.seeds.split(",") if v.strip()]
+        except ValueError:
+            p.error(f"--seeds {args.seeds!r} is invalid: comma-separated integers are required")
+        if not seeds:
+            p.error("--seeds is empty: give at least one integer seed")
+    if args.lead is not None and (args.policy != "heuristic" or not np.isfinite(args.lead)
+                                  or not 0.0 <= args.lead <= 0.2):
+        p.error(f"--lead {args.lead} is invalid: a heuristic's lead in [0, 0.2] m")
+    fallback = None
+    if args.fallback_kbf is not None:
+        if args.policy != "heuristic":
+            p.error("--fallback-kbf is the heuristic's option; --policy is a run folder")
+        try:
+            fallback = tuple(float(v) for v in args.fallback_kbf.split(",") if v.strip())
+        except ValueError:
+            fallback = None
+        if not fallback or not all(np.isfinite(fallback)):
+            p.error(f"--fallback-kbf {args.fallback_kbf!r} is invalid: comma-separated "
+                    "finite K_bf values are required, e.g. 4,2,1")
+    return seeds, fallback
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m agents.productivity", description=__doc__.split("\n")[0])
     p.add_argument("--policy", default="heuristic", help="'heuristic' or a run folder")
@@ -218,28 +247,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.episodes < 1:
         p.error(f"--episodes {args.episodes} is invalid: it must be >= 1")
-    seeds = [args.seed + i for i in range(args.episodes)]
-    if args.seeds is not None:
-        try:
-            seeds = [int(v) for v in args.seeds.split(",") if v.strip()]
-        except ValueError:
-            p.error(f"--seeds {args.seeds!r} is invalid: comma-separated integers are required")
-        if not seeds:
-            p.error("--seeds is empty: give at least one integer seed")
-    if args.lead is not None and (args.policy != "heuristic" or not np.isfinite(args.lead)
-                                  or not 0.0 <= args.lead <= 0.2):
-        p.error(f"--lead {args.lead} is invalid: a heuristic's lead in [0, 0.2] m")
-    fallback = None
-    if args.fallback_kbf is not None:
-        if args.policy != "heuristic":
-            p.error("--fallback-kbf is the heuristic's option; --policy is a run folder")
-        try:
-            fallback = tuple(float(v) for v in args.fallback_kbf.split(",") if v.strip())
-        except ValueError:
-            fallback = None
-        if not fallback or not all(np.isfinite(fallback)):
-            p.error(f"--fallback-kbf {args.fallback_kbf!r} is invalid: comma-separated "
-                    "finite K_bf values are required, e.g. 4,2,1")
+    seeds, fallback = _seeds_and_procedure_options(p, args)
     import gymnasium as gym
 
     import excav_gym  # noqa: F401

@@ -17,6 +17,9 @@ profile after each dig of the first episode (``DIR/profiles.png``). ``--executor
 RUN_DIR`` digs every cycle with a policy trained in ``UR5Dig-v0`` (a ``python train.py``
 run folder; :mod:`agents.dig_executor`) instead of the planner + tracker; each cycle's
 ``decide_s`` is the executor's decision time (its solves and every action).
+``--seeds S1,S2,...`` runs those reset seeds instead; the heuristic's ``--lead`` (m) and
+``--fallback-kbf K1,K2,...`` change its entry lead and its K_bf retries (recorded in the
+JSON).
 """
 
 from __future__ import annotations

@@ -33,13 +33,13 @@ from agents.trench_config import TrenchTrainConfig, make_env
 class FirstThenProcedure:
     """``predict``: ``first`` (an action) on the episode's first cycle, then the procedure."""
 
-    first: np.ndarray | None
+    first: np.ndarray
     procedure: object
 
     def predict(self, obs, state=None, episode_start=None, deterministic: bool = True):
         n = len(self.procedure.env.region.sample_x)
         a, _ = self.procedure.predict(obs)  # keeps the procedure's retry state in step
-        if self.first is not None and float(np.asarray(obs)[n + 1]) == 0.0:
+        if float(np.asarray(obs)[n + 1]) == 0.0:
             return np.asarray(self.first, dtype=np.float32), state
         return a, state
 
@@ -72,15 +72,15 @@ def _init(cfg: TrenchTrainConfig) -> None:
     from agents.trench_policy import PaperProcedure
 
     env = make_env(cfg)
-    _WORKER.update(cfg=cfg, env=env, procedure=PaperProcedure(env, runway=cfg.runway))
+    _WORKER.update(env=env, procedure=PaperProcedure(env, runway=cfg.runway))
 
 
-def _run(task: tuple[int, tuple[float, float] | None]):
+def _run(task: tuple[int, tuple[float, float]]):
     from agents.trench_demos import run_demo_episode
 
     seed, cand = task
     env, proc = _WORKER["env"], _WORKER["procedure"]
-    first = None if cand is None else env.unwrapped.action_for(*cand)
+    first = env.unwrapped.action_for(*cand)
     rows, summ = run_demo_episode(env, FirstThenProcedure(first, proc), seed)
     return seed, cand, rows, summ
 

@@ -233,10 +233,10 @@ class UR5TrenchEnv(gym.Env):
     def step(self, action):
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        entry_x, kbf = self.decode_action(action)
+        a = _action(action)
+        entry_x, kbf = self.decode_action(a)
         c = self.cfg
-        self._last_action = tuple(float(v) for v in np.clip(
-            np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0))
+        self._last_action = (float(a[0]), float(a[1]))
         before = self.region.above(self.heights)
         seed = int(self.np_random.integers(2**31 - 1))
         res = self.runner.run(float(entry_x), float(kbf), seed)
